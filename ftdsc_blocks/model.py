@@ -1,0 +1,199 @@
+"""Strict-feedback models (eq. 9-11) and the plant block that simulates them."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import control as ct
+import numpy as np
+
+from ._checks import _finite_at, _nonnegative
+
+Term = Callable[[np.ndarray], float]
+
+_TERM_SYMBOLS = {"nominal": "f{i}^0", "uncertainty": "Δf{i}", "bounds": "ρ{i}"}
+
+
+class StrictFeedbackModel:
+    """A strict-feedback (lower-triangular) system of order n, eq. (9)-(11).
+
+    ::
+
+        x_i' = x_{i+1} + f_i^0(x1..xi) + Δf_i(x1..xi),   i = 1..n-1
+        x_n' = u       + f_n^0(x1..xn) + Δf_n(x1..xn)
+
+    with ``|Δf_i| <= ρ_i``. Each term is a callable of the 1-D array
+    ``(x1, ..., xi)`` returning a float, or ``None`` for zero. The plant
+    block simulates ``f^0 + Δf``; the controllers use only ``f^0`` and ``ρ``.
+
+    Parameters
+    ----------
+    nominal : sequence of callable or None, optional
+        Known parts ``f_i^0``, smooth with ``f_i^0(0) = 0``.
+    uncertainty : sequence of callable or None, optional
+        Unknown parts ``Δf_i``, used by the plant only.
+    bounds : sequence of callable or None, optional
+        Bounds ``ρ_i >= |Δf_i|``, from which a controller may compute its
+        gains γ_i.
+    order : int, optional
+        The order n; needed only when no list is given (a chain of n
+        integrators). When lists are given they must all have n entries.
+
+    Every term is evaluated once at the origin when the model is built, and
+    must return a finite real number there.
+
+    Examples
+    --------
+    Example 4.1 of the paper: ``Δf1 = x1² sin x1``, bounded by ``ρ1 = x1²``.
+
+    >>> import numpy as np
+    >>> import ftdsc_blocks as fb
+    >>> model = fb.StrictFeedbackModel(
+    ...     uncertainty=[lambda x: x[0]**2 * np.sin(x[0]), None, None],
+    ...     bounds=[lambda x: x[0]**2, None, None])
+    >>> model.order
+    3
+    >>> fb.StrictFeedbackModel(order=2).order
+    2
+    """
+
+    def __init__(
+        self,
+        nominal: Sequence[Term | None] | None = None,
+        uncertainty: Sequence[Term | None] | None = None,
+        bounds: Sequence[Term | None] | None = None,
+        *,
+        order: int | None = None,
+    ):
+        given = {
+            name: list(terms)
+            for name, terms in (
+                ("nominal", nominal),
+                ("uncertainty", uncertainty),
+                ("bounds", bounds),
+            )
+            if terms is not None
+        }
+        lengths = {name: len(terms) for name, terms in given.items()}
+        if order is not None:
+            if isinstance(order, bool) or not isinstance(order, int) or order < 1:
+                raise ValueError(f"order must be a positive integer, got {order!r}")
+            lengths["order"] = order
+        if not lengths:
+            raise ValueError(
+                "give at least one of nominal, uncertainty, bounds, or order"
+            )
+        if len(set(lengths.values())) != 1:
+            raise ValueError(
+                "nominal, uncertainty, bounds and order must agree on the order n; "
+                f"got lengths {lengths}"
+            )
+        n = next(iter(lengths.values()))
+        if n < 1:
+            raise ValueError("the model needs at least one state (order n >= 1)")
+        self.order = n
+        for name in _TERM_SYMBOLS:
+            terms = given.get(name, [None] * n)
+            for i, term in enumerate(terms, start=1):
+                _check_term(name, i, term)
+            setattr(self, name, tuple(terms))
+
+    def __repr__(self) -> str:
+        def show(terms):
+            return [None if t is None else getattr(t, "__name__", "f") for t in terms]
+
+        return (
+            f"StrictFeedbackModel(order={self.order}, nominal={show(self.nominal)}, "
+            f"uncertainty={show(self.uncertainty)}, bounds={show(self.bounds)})"
+        )
+
+
+def _check_term(name: str, i: int, term) -> None:
+    """Check one model term: None, or a callable finite at the origin."""
+    label = f"{name}[{i - 1}] ({_TERM_SYMBOLS[name].format(i=i)})"
+    if term is None:
+        return
+    if not callable(term):
+        raise TypeError(
+            f"{label} must be a callable of the array (x1..x{i}) or None, "
+            f"got {type(term).__name__}"
+        )
+    _finite_at(label, term, np.zeros(i), "at the origin")
+
+
+class StrictFeedbackPlant(ct.NonlinearIOSystem):
+    """The plant block of a `StrictFeedbackModel`: input ``u``, outputs ``x1..xn``.
+
+    Built by `plant`; a `control.NonlinearIOSystem` in every respect, with
+    the model it simulates kept as ``.model``.
+    """
+
+    model: StrictFeedbackModel
+
+
+def plant(
+    model: StrictFeedbackModel, *, uncertainty_scale: float = 1.0, name: str = "plant"
+) -> StrictFeedbackPlant:
+    """The true dynamics ``f^0 + Δf`` of a model as a python-control block.
+
+    Parameters
+    ----------
+    model : StrictFeedbackModel
+        The system to simulate.
+    uncertainty_scale : float, optional
+        Multiplies every ``Δf_i``; a python-control parameter of the same
+        name, so robustness studies can change it at simulation time.
+    name : str, optional
+        Block name (default ``"plant"``).
+
+    Returns
+    -------
+    StrictFeedbackPlant
+        Input ``u``; states and outputs ``x1..xn``.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import ftdsc_blocks as fb
+    >>> p = fb.plant(fb.StrictFeedbackModel(order=2))
+    >>> p.input_labels, p.output_labels
+    (['u'], ['x1', 'x2'])
+    >>> p.dynamics(0.0, [1.0, 2.0], [3.0]).tolist()
+    [2.0, 3.0]
+    """
+    if not isinstance(model, StrictFeedbackModel):
+        raise TypeError(
+            f"model must be a StrictFeedbackModel, got {type(model).__name__}"
+        )
+    scale = _nonnegative("uncertainty_scale", uncertainty_scale)
+    n = model.order
+    nominal = [(i, f) for i, f in enumerate(model.nominal) if f is not None]
+    uncertain = [(i, f) for i, f in enumerate(model.uncertainty) if f is not None]
+
+    def updfcn(t, x, u, params):
+        dx = np.empty(n)
+        dx[:-1] = x[1:]
+        dx[-1] = u[0]
+        for i, f in nominal:
+            dx[i] += f(x[: i + 1])
+        if uncertain:
+            k = params["uncertainty_scale"]
+            for i, f in uncertain:
+                dx[i] += k * f(x[: i + 1])
+        return dx
+
+    def outfcn(t, x, u, params):
+        return x
+
+    states = [f"x{i}" for i in range(1, n + 1)]
+    block = StrictFeedbackPlant(
+        updfcn,
+        outfcn,
+        inputs=["u"],
+        outputs=states,
+        states=states,
+        params={"uncertainty_scale": scale},
+        name=name,
+    )
+    block.model = model
+    return block

@@ -1,0 +1,70 @@
+import control as ct
+import numpy as np
+import pytest
+
+import ftdsc_blocks as fb
+
+
+@pytest.fixture
+def regulator(chain2):
+    ctrl = fb.ftdsc_controller(chain2, K=[1, 10], gamma=[1, 50], alpha=0.8, tau=0.01)
+    return fb.closed_loop(fb.plant(chain2), ctrl, fb.constant_reference(0.0))
+
+
+def test_response_is_labelled_and_counts_evaluations(regulator):
+    x0 = fb.initial_state(regulator, plant=[5.0, 0.0])
+    resp = fb.simulate(regulator, 15.0, x0)
+    assert isinstance(resp, ct.TimeResponseData)
+    assert resp.time[-1] == 15.0 and resp.time.size == fb.DEFAULTS["n_points"]
+    assert list(resp.output_labels) == regulator.output_labels
+    assert resp.nfev > 0 and resp.wall_time > 0
+    x1 = resp.outputs[0]
+    assert abs(x1[0] - 5.0) < 1e-12 and abs(x1[-1]) < 1e-3
+    assert resp.params["K2"] == 10
+
+
+def test_diverging_simulation_says_when(chain2):
+    unstable = fb.StrictFeedbackModel(nominal=[lambda x: x[0] ** 3, None])
+    ctrl = fb.ftdsc_controller(chain2, K=0.1, gamma=0.0, tau=0.01)  # ignores x1^3
+    loop = fb.closed_loop(fb.plant(unstable), ctrl, fb.constant_reference(0.0))
+    with pytest.raises(fb.SimulationError, match=r"diverged at t = [0-9.]+ s") as info:
+        fb.simulate(loop, 10.0, fb.initial_state(loop, plant=[3.0, 0.0]))
+    assert 0 < info.value.t < 10.0
+
+
+def test_budget_exhaustion_says_when(regulator):
+    x0 = fb.initial_state(regulator, plant=[5.0, 0.0])
+    with pytest.raises(fb.SimulationError, match=r"stopped at t = .* after 50 right-hand-side"):
+        fb.simulate(regulator, 15.0, x0, max_nfev=50)
+
+
+def test_non_finite_block_output_is_reported_at_start():
+    model = fb.StrictFeedbackModel(nominal=[lambda x: 1 / (1 - x[0]) - 1])
+    ctrl = fb.ftdsc_controller(fb.StrictFeedbackModel(order=1), K=1, gamma=1)
+    loop = fb.closed_loop(fb.plant(model), ctrl, fb.constant_reference(0.0))
+    with np.errstate(divide="ignore"):
+        with pytest.raises(fb.SimulationError, match="t = 0 s"):
+            fb.simulate(loop, 1.0, [1.0])
+
+
+def test_solver_failure_is_reported():
+    """x1' = x1^2 - 0.1 sig(x1, 0.7) from x1 = 2 escapes in finite time."""
+    model = fb.StrictFeedbackModel(nominal=[lambda x: x[0] ** 2])
+    ctrl = fb.ftdsc_controller(fb.StrictFeedbackModel(order=1), K=0.1, gamma=0.0)
+    loop = fb.closed_loop(fb.plant(model), ctrl, fb.constant_reference(0.0))
+    with pytest.raises(fb.SimulationError, match=r"solver RK45 failed at t = 0\.5\d* s"):
+        fb.simulate(loop, 5.0, [2.0], method="RK45", max_state=np.inf)
+    with pytest.raises(fb.SimulationError, match=r"diverged at t = 0\.5\d* s"):
+        fb.simulate(loop, 5.0, [2.0], method="RK45")
+
+
+def test_argument_errors(regulator):
+    x0 = fb.initial_state(regulator, plant=[5.0, 0.0])
+    with pytest.raises(ValueError, match="params .*'K9'.* are not parameters"):
+        fb.simulate(regulator, 1.0, x0, params={"K9": 1.0})
+    with pytest.raises(ValueError, match="x0 must have 3 entries"):
+        fb.simulate(regulator, 1.0, [1.0, 0.0])
+    with pytest.raises(ValueError, match="horizon"):
+        fb.simulate(regulator, -1.0, x0)
+    with pytest.raises(ValueError, match="without inputs"):
+        fb.simulate(fb.plant(fb.StrictFeedbackModel(order=2)), 1.0, [0, 0])
