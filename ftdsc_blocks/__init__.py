@@ -4,11 +4,15 @@ Liu, Wang and Zhang, "Robust Finite-Time Stability Control of a Class of
 High-Order Uncertain Nonlinear Systems", Asian Journal of Control 17(1), 2015.
 """
 
+from . import paper
+from .dsc import dsc_controller, dsc_law
 from .filters import FirstOrderFilter, first_order_filter
-from .ftdsc import ftdsc_controller
-from .laws import ftdsc_law, gamma_from_bound, law_signal_names
+from .ftdsc import ftdsc_controller, ftdsc_law, gamma_from_bound
+from .fts import EQ50_BETA, fts_controller, fts_exponents
 from .loop import closed_loop, initial_state
+from .metrics import settling_time, signal, tracking_metrics
 from .model import StrictFeedbackModel, StrictFeedbackPlant, plant
+from .plotting import plot_comparison, plot_signals
 from .powers import sig
 from .references import (
     constant_reference,
@@ -17,27 +21,47 @@ from .references import (
     sine_reference,
 )
 from .simulation import DEFAULTS, SimulationError, simulate
+from .surface import law_signal_names
 
 __version__ = "0.1.0"
 
+#: Every controller the library ships: name -> factory ``f(model, **gains)``.
+CONTROLLERS = {
+    "ftdsc": ftdsc_controller,
+    "dsc": dsc_controller,
+    "fts": fts_controller,
+}
+
 __all__ = [
+    "CONTROLLERS",
+    "EQ50_BETA",
     "DEFAULTS",
     "FirstOrderFilter",
     "SimulationError",
     "StrictFeedbackModel",
     "StrictFeedbackPlant",
     "closed_loop",
+    "dsc_controller",
+    "dsc_law",
     "constant_reference",
     "first_order_filter",
     "ftdsc_controller",
     "ftdsc_law",
+    "fts_controller",
+    "fts_exponents",
     "function_reference",
     "gamma_from_bound",
     "initial_state",
     "law_signal_names",
+    "paper",
+    "plot_comparison",
+    "plot_signals",
     "plant",
     "reference_signal_names",
+    "settling_time",
     "sig",
+    "signal",
     "simulate",
     "sine_reference",
+    "tracking_metrics",
 ]

@@ -7,46 +7,94 @@ from collections.abc import Sequence
 import control as ct
 
 from ._checks import _nonnegative, _open_unit, _per_step, _positive
-from .filters import first_order_filter
-from .laws import ftdsc_law
 from .model import StrictFeedbackModel
+from .powers import _sig_scalar
+from .surface import _check_model, _check_step, _dsc_interconnect, _law_block
 
 
-def _dsc_interconnect(
-    model: StrictFeedbackModel, laws: list, taus: list[float], name: str
-) -> ct.InterconnectedSystem:
-    """Wire surface laws 1..n and filters 2..n into one controller block.
+def ftdsc_law(
+    model: StrictFeedbackModel,
+    i: int,
+    K: float,
+    gamma: float | None = None,
+    alpha: float = 0.7,
+    epsilon: float | None = None,
+    *,
+    name: str | None = None,
+) -> ct.NonlinearIOSystem:
+    """The FTDSC surface law of step i (eq. 14, 18, 22, 28) as a block.
 
-    From outside: inputs ``x1..xn, x1d, x1d_dot``, first output ``u``. The
-    internal signals ``s_i``, ``x̄_i``, ``x_id``, ``x_id'`` and the
-    boundary-layer errors ``y_i = x_id - x̄_i`` (eq. 30) are outputs too.
+    ::
+
+        out = -f_i^0 - K_i sig(s_i, α) - γ_i s_i + (x1d' or x_id')
+
+    Parameters
+    ----------
+    model : StrictFeedbackModel
+        Supplies f_i^0 and, when ``gamma`` is None, the bound ρ_i.
+    i : int
+        Step, 1..n.
+    K : float
+        Gain K_i > 0 (parameter ``K{i}``).
+    gamma : float, optional
+        Constant γ_i >= 0 (parameter ``gamma{i}``). If None, γ_i is computed
+        at every instant from the bound: ``γ_i = ρ_i(x1..xi)²/(2ε) + 3/2``
+        (after eq. 14); ρ_i = None counts as 0.
+    alpha : float
+        Exponent α in (0, 1) (parameter ``alpha``).
+    epsilon : float, optional
+        ε > 0 (parameter ``epsilon``), required when ``gamma`` is None.
+    name : str, optional
+        Block name, default ``"law{i}"``.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Static block; signals as in `law_signal_names`.
+
+    Examples
+    --------
+    >>> import ftdsc_blocks as fb
+    >>> law = fb.ftdsc_law(fb.StrictFeedbackModel(order=2), 1, K=1.0, gamma=2.0,
+    ...                    alpha=0.5)
+    >>> law.output(0.0, [], [4.0, 0.0, 0.0]).tolist()   # x1 = 4, x1d = x1d' = 0
+    [-10.0, 4.0]
     """
-    n = model.order
-    filters = [first_order_filter(i, tau) for i, tau in zip(range(2, n + 1), taus)]
-    steps = range(2, n + 1)
-    outlist = (
-        ["u"]
-        + [f"s{i}" for i in range(1, n + 1)]
-        + [f"x{i}bar" for i in steps]
-        + [f"x{i}d" for i in steps]
-        + [f"x{i}d_dot" for i in steps]
-        + [[f"filter{i}.x{i}d", f"-law{i - 1}.x{i}bar"] for i in steps]
-    )
-    outputs = outlist[: 1 + n + 3 * (n - 1)] + [f"y{i}" for i in steps]
-    return ct.interconnect(
-        laws + filters,
-        inplist=[f"x{i}" for i in range(1, n + 1)] + ["x1d", "x1d_dot"],
-        inputs=[f"x{i}" for i in range(1, n + 1)] + ["x1d", "x1d_dot"],
-        outlist=outlist,
-        outputs=outputs,
-        name=name,
-    )
+    _check_step(model, i)
+    params = {f"K{i}": _positive(f"K{i}", K), "alpha": _open_unit("alpha", alpha)}
+    k_key, g_key = f"K{i}", f"gamma{i}"
+    if gamma is not None:
+        params[g_key] = _nonnegative(g_key, gamma)
+        if epsilon is not None:
+            params["epsilon"] = _positive("epsilon", epsilon)
+
+        def feedback(s, xs, p):
+            return p[k_key] * _sig_scalar(s, p["alpha"]) + p[g_key] * s
+
+    else:
+        if epsilon is None:
+            raise ValueError(
+                f"gamma{i} is None, so it is computed from the bound rho{i} with "
+                "epsilon; give epsilon > 0 (or a constant gamma)"
+            )
+        params["epsilon"] = _positive("epsilon", epsilon)
+        rho = model.bounds[i - 1]
+
+        def feedback(s, xs, p):
+            r = 0.0 if rho is None else rho(xs)
+            gamma = gamma_from_bound(r, p["epsilon"])
+            return p[k_key] * _sig_scalar(s, p["alpha"]) + gamma * s
+
+    return _law_block(model, i, feedback, params, name or f"law{i}")
 
 
-def _check_model(model) -> int:
-    if not isinstance(model, StrictFeedbackModel):
-        raise TypeError(f"model must be a StrictFeedbackModel, got {type(model).__name__}")
-    return model.order
+def gamma_from_bound(rho: float, epsilon: float) -> float:
+    """``γ = ρ² / (2ε) + 3/2``, the gain formula after eq. (14).
+
+    >>> gamma_from_bound(2.0, 0.5)
+    5.5
+    """
+    return rho * rho / (2.0 * epsilon) + 1.5
 
 
 def ftdsc_controller(

@@ -67,9 +67,7 @@ def closed_loop(
     """
     for role, sys in (("plant", plant), ("controller", controller), ("reference", reference)):
         if sys is not None and not isinstance(sys, ct.InputOutputSystem):
-            raise TypeError(
-                f"{role} must be a python-control I/O system, got {type(sys).__name__}"
-            )
+            raise TypeError(f"{role} must be a python-control I/O system, got {type(sys).__name__}")
     n_plant = _state_signals(plant.output_labels)
     if "u" not in plant.input_labels or not n_plant:
         raise ValueError(
@@ -82,15 +80,13 @@ def closed_loop(
     n_ctrl = _state_signals(controller.input_labels)
     if n_ctrl != n_plant:
         raise ValueError(
-            f"controller reads states {['x%d' % k for k in n_ctrl]} but the plant has "
+            f"controller reads states {[f'x{k}' for k in n_ctrl]} but the plant has "
             f"order {n} (x1..x{n}): the controller was built for another order"
         )
     if "u" not in controller.output_labels:
         raise ValueError(f"controller must output 'u', got {controller.output_labels}")
     ref_signals = [] if reference is None else list(reference.output_labels)
-    missing = [
-        s for s in controller.input_labels if not _STATE.match(s) and s not in ref_signals
-    ]
+    missing = [s for s in controller.input_labels if not _STATE.match(s) and s not in ref_signals]
     if missing:
         raise ValueError(
             f"controller needs {missing}, which the reference does not provide "
@@ -100,9 +96,7 @@ def closed_loop(
     states = [f"x{k}" for k in range(1, n + 1)]
     internal = [s for s in controller.output_labels if s != "u"]
     error = (
-        f"{plant.name}.x1"
-        if reference is None
-        else [f"{plant.name}.x1", f"-{reference.name}.x1d"]
+        f"{plant.name}.x1" if reference is None else [f"{plant.name}.x1", f"-{reference.name}.x1d"]
     )
     outlist = (
         [f"{plant.name}.{s}" for s in states]
@@ -111,9 +105,7 @@ def closed_loop(
         + [f"{controller.name}.{s}" for s in internal]
     )
     outputs = states + ["u", "e"] + ref_signals + internal
-    return ct.interconnect(
-        syslist, inplist=[], outlist=outlist, outputs=outputs, name=name
-    )
+    return ct.interconnect(syslist, inplist=[], outlist=outlist, outputs=outputs, name=name)
 
 
 def _leaf_blocks(
@@ -227,9 +219,7 @@ def initial_state(
         x[matches[0]] = value
         fixed.add(matches[0])
 
-    n_filters = sum(
-        isinstance(b, FirstOrderFilter) for b, _, _ in _leaf_blocks(loop, t0, x, u)
-    )
+    n_filters = sum(isinstance(b, FirstOrderFilter) for b, _, _ in _leaf_blocks(loop, t0, x, u))
     for _ in range(n_filters + 1):
         before = x.copy()
         for block, off, block_u in _leaf_blocks(loop, t0, x, u):

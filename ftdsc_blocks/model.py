@@ -80,9 +80,7 @@ class StrictFeedbackModel:
                 raise ValueError(f"order must be a positive integer, got {order!r}")
             lengths["order"] = order
         if not lengths:
-            raise ValueError(
-                "give at least one of nominal, uncertainty, bounds, or order"
-            )
+            raise ValueError("give at least one of nominal, uncertainty, bounds, or order")
         if len(set(lengths.values())) != 1:
             raise ValueError(
                 "nominal, uncertainty, bounds and order must agree on the order n; "
@@ -115,8 +113,7 @@ def _check_term(name: str, i: int, term) -> None:
         return
     if not callable(term):
         raise TypeError(
-            f"{label} must be a callable of the array (x1..x{i}) or None, "
-            f"got {type(term).__name__}"
+            f"{label} must be a callable of the array (x1..x{i}) or None, got {type(term).__name__}"
         )
     _finite_at(label, term, np.zeros(i), "at the origin")
 
@@ -162,9 +159,7 @@ def plant(
     [2.0, 3.0]
     """
     if not isinstance(model, StrictFeedbackModel):
-        raise TypeError(
-            f"model must be a StrictFeedbackModel, got {type(model).__name__}"
-        )
+        raise TypeError(f"model must be a StrictFeedbackModel, got {type(model).__name__}")
     scale = _nonnegative("uncertainty_scale", uncertainty_scale)
     n = model.order
     nominal = [(i, f) for i, f in enumerate(model.nominal) if f is not None]

@@ -28,8 +28,7 @@ def reference_signal_names(order: int) -> list[str]:
 def _check_order(order) -> int:
     if isinstance(order, bool) or not isinstance(order, int) or order < 0:
         raise ValueError(
-            f"order (number of derivatives) must be a non-negative integer, "
-            f"got {order!r}"
+            f"order (number of derivatives) must be a non-negative integer, got {order!r}"
         )
     return order
 
@@ -88,15 +87,11 @@ def sine_reference(
     def outfcn(t, x, u, params):
         w = 2.0 * math.pi * params["ref_frequency"]
         a = params["ref_amplitude"]
-        y = np.array(
-            [a * w**k * math.sin(w * t + phase + k * half_pi) for k in range(order + 1)]
-        )
+        y = np.array([a * w**k * math.sin(w * t + phase + k * half_pi) for k in range(order + 1)])
         y[0] += offset
         return y
 
-    return _source(
-        outfcn, order, {"ref_amplitude": amplitude, "ref_frequency": frequency}, name
-    )
+    return _source(outfcn, order, {"ref_amplitude": amplitude, "ref_frequency": frequency}, name)
 
 
 def constant_reference(

@@ -140,7 +140,9 @@ def simulate(
     True
     """
     if not isinstance(loop, ct.NonlinearIOSystem):
-        raise TypeError(f"loop must be a python-control NonlinearIOSystem, got {type(loop).__name__}")
+        raise TypeError(
+            f"loop must be a python-control NonlinearIOSystem, got {type(loop).__name__}"
+        )
     if loop.ninputs:
         raise ValueError(
             f"simulate takes a loop without inputs; this one has {loop.input_labels}. "

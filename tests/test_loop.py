@@ -167,7 +167,11 @@ def test_loop_signals(ex41_model):
     for sig in ["s1", "s2", "s3", "x2bar", "x3bar", "x2d", "x3d", "x2d_dot", "x3d_dot", "y2", "y3"]:
         assert sig in loop.output_labels
     assert loop.state_labels == [
-        "plant_x1", "plant_x2", "plant_x3", "ftdsc_filter2_x2d", "ftdsc_filter3_x3d"
+        "plant_x1",
+        "plant_x2",
+        "plant_x3",
+        "ftdsc_filter2_x2d",
+        "ftdsc_filter3_x3d",
     ]
 
 

@@ -1,0 +1,43 @@
+"""Cost and accuracy of solver settings on Example 4.1 (FTDSC), side by side.
+
+    python benchmarks/solver_defaults.py
+
+For each τ and setting: right-hand-side evaluations, wall time, and the
+maximum tracking error after 1 s next to that of a tight reference run
+(LSODA, rtol = atol = 1e-10).
+"""
+
+import ftdsc_blocks as fb
+from ftdsc_blocks import paper
+
+SETTINGS = [
+    ("LSODA", 1e-6, 1e-6),
+    ("RK45", 1e-6, 1e-6),
+    ("BDF", 1e-6, 1e-6),
+    ("Radau", 1e-6, 1e-6),
+    ("LSODA", 1e-8, 1e-8),
+]
+
+
+def main():
+    print(
+        "| tau | method | rtol | atol | RHS evaluations | wall time (s) "
+        "| max abs(e) after 1 s | difference to reference |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    for tau in (0.01, 0.005):
+        ex = paper.example_41(tau)
+        ref = fb.tracking_metrics(
+            ex.simulate(method="LSODA", rtol=1e-10, atol=1e-10, max_nfev=10**7)
+        )["max_error"]
+        for method, rtol, atol in SETTINGS:
+            resp = ex.simulate(method=method, rtol=rtol, atol=atol, max_nfev=10**7)
+            m = fb.tracking_metrics(resp)
+            print(
+                f"| {tau:g} | {method} | {rtol:g} | {atol:g} | {resp.nfev} | "
+                f"{resp.wall_time:.2f} | {m['max_error']:.6f} | {abs(m['max_error'] - ref):.1e} |"
+            )
+
+
+if __name__ == "__main__":
+    main()

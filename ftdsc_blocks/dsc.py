@@ -1,0 +1,76 @@
+"""The dynamic surface controller of Swaroop et al. (2000), the paper's ref. [11].
+
+Same surfaces and filters as FTDSC, with linear feedback only:
+
+    x̄_{i+1} = -f_i^0 - K_i s_i + x_id',      u = -f_n^0 - K_n s_n + x_nd'
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import control as ct
+
+from ._checks import _per_step, _positive
+from .model import StrictFeedbackModel
+from .surface import _check_model, _check_step, _dsc_interconnect, _law_block
+
+
+def dsc_law(
+    model: StrictFeedbackModel, i: int, K: float, *, name: str | None = None
+) -> ct.NonlinearIOSystem:
+    """The DSC surface law of step i: ``out = -f_i^0 - K_i s_i + (x1d' or x_id')``.
+
+    Same signals as `ftdsc_law`; parameter ``K{i}``.
+
+    >>> import ftdsc_blocks as fb
+    >>> law = fb.dsc_law(fb.StrictFeedbackModel(order=2), 1, K=3.0)
+    >>> law.output(0.0, [], [2.0, 0.5, 1.0]).tolist()   # -3 (2 - 0.5) + 1
+    [-3.5, 1.5]
+    """
+    _check_step(model, i)
+    key = f"K{i}"
+
+    def feedback(s, xs, p):
+        return p[key] * s
+
+    return _law_block(model, i, feedback, {key: _positive(key, K)}, name or f"law{i}")
+
+
+def dsc_controller(
+    model: StrictFeedbackModel,
+    K: Sequence[float] | float,
+    tau: Sequence[float] | float = 0.01,
+    *,
+    name: str = "dsc",
+) -> ct.InterconnectedSystem:
+    """Dynamic surface controller (Swaroop et al., IEEE TAC 45(10), 2000) as one block.
+
+    Interchangeable with `ftdsc_controller`: the same inputs, outputs and
+    inner blocks (``law1..lawn``, ``filter2..filtern``).
+
+    Parameters
+    ----------
+    model : StrictFeedbackModel
+        Nominal terms f_i^0 (cancelled).
+    K : sequence of n floats, or float
+        Gains K_1..K_n > 0 (parameters ``K1``..``Kn``).
+    tau : sequence of n-1 floats, or float
+        Filter time constants τ_2..τ_n > 0 (parameters ``tau2``..``taun``).
+    name : str, optional
+        Block name (default ``"dsc"``).
+
+    Examples
+    --------
+    The DSC of Example 4.1:
+
+    >>> import ftdsc_blocks as fb
+    >>> ctrl = fb.dsc_controller(fb.StrictFeedbackModel(order=3), K=[40, 40, 60], tau=0.01)
+    >>> ctrl.input_labels, ctrl.output_labels[:4]
+    (['x1', 'x2', 'x3', 'x1d', 'x1d_dot'], ['u', 's1', 's2', 's3'])
+    """
+    n = _check_model(model)
+    Ks = _per_step("K", K, n, 1, _positive)
+    taus = _per_step("tau", tau, n - 1, 2, _positive)
+    laws = [dsc_law(model, i, K=k) for i, k in enumerate(Ks, start=1)]
+    return _dsc_interconnect(model, laws, taus, name)

@@ -1,0 +1,109 @@
+"""Hölder-continuous finite-time stabiliser of Huang, Lin and Yang (2005), ref. [7].
+
+For the chain of integrators x_i' = x_{i+1}, x_n' = u, regulating to the
+origin, with sign-preserving powers (`sig`):
+
+    q_k = (2n + 3 - 2k) / (2n + 1),   k = 1..n+1   (q_1 = 1)
+    x_1* = 0,   ξ_k = x_k^(1/q_k) - (x_k*)^(1/q_k),   x_{k+1}* = -β_k ξ_k^(q_{k+1})
+    u = x_{n+1}*
+
+For n = 2, u = -β2 (x2^(5/3) + β1^(5/3) x1)^(1/5); the paper's eq. (50) is
+β1 = 0.15^(3/5), β2 = 1.5.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from fractions import Fraction
+
+import control as ct
+import numpy as np
+
+from ._checks import _per_step, _positive
+from .model import StrictFeedbackModel
+from .powers import _sig_scalar
+
+#: β of the paper's eq. (50): u = -1.5 (x2^(5/3) + 0.15 x1)^(1/5).
+EQ50_BETA = (0.15 ** (3 / 5), 1.5)
+
+
+def fts_exponents(n: int) -> list[Fraction]:
+    """The exponents q_1..q_{n+1} of the stabiliser, as exact fractions.
+
+    >>> [str(q) for q in fts_exponents(2)]
+    ['1', '3/5', '1/5']
+    """
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ValueError(f"order n must be a positive integer, got {n!r}")
+    return [Fraction(2 * n + 3 - 2 * k, 2 * n + 1) for k in range(1, n + 2)]
+
+
+def fts_controller(
+    model: StrictFeedbackModel | int,
+    beta: Sequence[float] | None = None,
+    *,
+    name: str = "fts",
+) -> ct.NonlinearIOSystem:
+    """The finite-time stabiliser of a chain of n integrators as a block.
+
+    Parameters
+    ----------
+    model : StrictFeedbackModel or int
+        A chain of integrators (no nominal terms; uncertainty allowed, the
+        controller ignores it), or just its order n.
+    beta : sequence of n floats, optional
+        Gains β_1..β_n > 0 (parameters ``beta1``..``betan``). Default for
+        n = 2: the paper's eq. (50), ``EQ50_BETA``.
+    name : str, optional
+        Block name (default ``"fts"``).
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Inputs ``x1..xn``, output ``u``. It regulates to the origin and
+        reads no reference.
+
+    Examples
+    --------
+    >>> import ftdsc_blocks as fb
+    >>> ctrl = fb.fts_controller(2)                    # eq. (50)
+    >>> x1, x2 = 1.0, 0.5
+    >>> u = ctrl.output(0.0, [], [x1, x2])[0]
+    >>> bool(abs(u - (-1.5 * fb.sig(fb.sig(x2, 5 / 3) + 0.15 * x1, 1 / 5))) < 1e-12)
+    True
+    """
+    if isinstance(model, StrictFeedbackModel):
+        n = model.order
+        terms = [k for k, f in enumerate(model.nominal, start=1) if f is not None]
+        if terms:
+            raise ValueError(
+                "fts_controller stabilises a chain of integrators; the model has "
+                f"nominal terms f{terms[0]}^0 (give a model without them)"
+            )
+    elif isinstance(model, int) and not isinstance(model, bool) and model >= 1:
+        n = model
+    else:
+        raise TypeError(f"model must be a StrictFeedbackModel or a positive order n, got {model!r}")
+    if beta is None:
+        if n != 2:
+            raise ValueError(f"beta has a default (eq. 50) for n = 2 only; give {n} gains")
+        beta = EQ50_BETA
+    betas = _per_step("beta", beta, n, 1, _positive)
+    q = [float(v) for v in fts_exponents(n)]
+    keys = [f"beta{k}" for k in range(1, n + 1)]
+
+    def outfcn(t, x, u, params):
+        target = 0.0  # x_k*
+        for k in range(n):
+            xi = _sig_scalar(u[k], 1.0 / q[k]) - _sig_scalar(target, 1.0 / q[k])
+            target = -params[keys[k]] * _sig_scalar(xi, q[k + 1])
+        return np.array([target])
+
+    return ct.nlsys(
+        None,
+        outfcn,
+        inputs=[f"x{k}" for k in range(1, n + 1)],
+        outputs=["u"],
+        params=dict(zip(keys, betas)),
+        name=name,
+    )

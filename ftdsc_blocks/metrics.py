@@ -1,0 +1,89 @@
+"""Performance measures of a simulated response, by signal name."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import trapezoid
+
+
+def signal(resp, name: str) -> np.ndarray:
+    """The output named ``name`` of a `control.TimeResponseData`.
+
+    >>> import numpy as np, control as ct
+    >>> r = ct.TimeResponseData([0, 1], np.array([[1.0, 2.0]]), output_labels=["e"], issiso=False)
+    >>> signal(r, "e").tolist()
+    [1.0, 2.0]
+    """
+    labels = list(resp.output_labels)
+    if name not in labels:
+        raise KeyError(f"no output {name!r} in the response; it has {labels}")
+    return np.asarray(resp.outputs)[labels.index(name)]
+
+
+def settling_time(t, norm, band: float) -> float:
+    """First time after which ``norm`` stays within ``band`` (NaN if never).
+
+    >>> settling_time([0, 1, 2, 3], [5.0, 0.5, 0.01, 0.02], band=0.1)
+    2.0
+    """
+    t, norm = np.asarray(t, dtype=float), np.asarray(norm, dtype=float)
+    outside = np.flatnonzero(norm > band)
+    if outside.size == 0:
+        return float(t[0])
+    if outside[-1] == t.size - 1:
+        return float("nan")
+    return float(t[outside[-1] + 1])
+
+
+def tracking_metrics(
+    resp, *, transient: float = 1.0, band: float = 0.02, error: str = "e", control: str = "u"
+) -> dict:
+    """Tracking and control-effort measures of a closed-loop response.
+
+    Parameters
+    ----------
+    resp : control.TimeResponseData
+        From `simulate` (or `control.input_output_response` of a loop).
+    transient : float
+        Time (s) after which the response counts as steady.
+    band : float
+        Band on ``|e|`` for the settling time.
+    error, control : str
+        Names of the tracking-error and control outputs.
+
+    Returns
+    -------
+    dict
+        ``max_error``, ``rms_error`` (after the transient), ``iae``
+        (∫|e| dt over the run), ``peak_u`` and ``peak_u_steady`` (after the
+        transient), ``energy`` (∫u² dt), ``settling_time`` (into ``|e| <=
+        band``), and ``nfev``, ``wall_time`` when the response has them.
+
+    Examples
+    --------
+    >>> import numpy as np, control as ct
+    >>> t = np.linspace(0, 2, 2001)
+    >>> r = ct.TimeResponseData(t, np.vstack([np.exp(-5 * t), 0 * t]),
+    ...                         output_labels=["e", "u"], issiso=False)
+    >>> m = tracking_metrics(r, transient=1.0, band=0.01)
+    >>> round(m["iae"], 4), round(m["settling_time"], 3)
+    (0.2, 0.922)
+    """
+    t = np.asarray(resp.time, dtype=float)
+    e, u = signal(resp, error), signal(resp, control)
+    steady = t >= transient
+    if not steady.any():
+        raise ValueError(f"transient = {transient} s is beyond the response (ends {t[-1]} s)")
+    out = {
+        "max_error": float(np.abs(e[steady]).max()),
+        "rms_error": float(np.sqrt(np.mean(e[steady] ** 2))),
+        "iae": float(trapezoid(np.abs(e), t)),
+        "peak_u": float(np.abs(u).max()),
+        "peak_u_steady": float(np.abs(u[steady]).max()),
+        "energy": float(trapezoid(u**2, t)),
+        "settling_time": settling_time(t, np.abs(e), band),
+    }
+    for key in ("nfev", "wall_time"):
+        if hasattr(resp, key):
+            out[key] = getattr(resp, key)
+    return out

@@ -1,0 +1,80 @@
+"""Plots of responses by signal name, in the paper's notation."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import matplotlib.pyplot as plt
+
+from .metrics import signal
+
+#: Axis labels in the paper's notation for the usual signals.
+LATEX = {
+    "e": r"$x_1 - x_{1d}$",
+    "u": r"$u$",
+    "x1": r"$x_1$",
+    "x2": r"$x_2$",
+    "x3": r"$x_3$",
+    "x1d": r"$x_{1d}$",
+}
+
+
+def _label(name: str) -> str:
+    if name in LATEX:
+        return LATEX[name]
+    for prefix in ("s", "y"):
+        if name.startswith(prefix) and name[1:].isdigit():
+            return rf"${prefix}_{{{name[1:]}}}$"
+    if name.endswith("bar") and name[1:-3].isdigit():
+        return rf"$\bar x_{{{name[1:-3]}}}$"
+    if name.endswith("d") and name[1:-1].isdigit():
+        return rf"$x_{{{name[1:-1]}d}}$"
+    return name
+
+
+def plot_signals(resp, names: Sequence[str], ax=None, *, title: str | None = None, **kw):
+    """Plot several outputs of one response against time on one axis.
+
+    >>> import numpy as np, control as ct
+    >>> r = ct.TimeResponseData([0, 1], np.array([[0.0, 1.0], [1.0, 0.0]]),
+    ...                         output_labels=["s1", "s2"], issiso=False)
+    >>> ax = plot_signals(r, ["s1", "s2"])
+    >>> [t.get_text() for t in ax.get_legend().get_texts()]
+    ['$s_{1}$', '$s_{2}$']
+    """
+    ax = ax or plt.figure().add_subplot()
+    for name in names:
+        ax.plot(resp.time, signal(resp, name), label=_label(name), **kw)
+    ax.set_xlabel("time $t$ (s)")
+    ax.legend()
+    ax.grid(True, alpha=0.3)
+    if title:
+        ax.set_title(title)
+    return ax
+
+
+def plot_comparison(
+    responses: Mapping[str, object],
+    name: str,
+    ax=None,
+    *,
+    title: str | None = None,
+    ylim=None,
+    xlim=None,
+    **kw,
+):
+    """Plot one output of several responses (``{legend: response}``) together."""
+    ax = ax or plt.figure().add_subplot()
+    for legend, resp in responses.items():
+        ax.plot(resp.time, signal(resp, name), label=legend, **kw)
+    ax.set_xlabel("time $t$ (s)")
+    ax.set_ylabel(_label(name))
+    ax.legend()
+    ax.grid(True, alpha=0.3)
+    if ylim is not None:
+        ax.set_ylim(ylim)
+    if xlim is not None:
+        ax.set_xlim(xlim)
+    if title:
+        ax.set_title(title)
+    return ax

@@ -1,0 +1,195 @@
+"""The paper's Section IV reproduced: Figures 1-6, metrics and claims."""
+
+from __future__ import annotations
+
+import csv
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import paper
+from .metrics import settling_time, signal, tracking_metrics
+
+#: Tracking metrics count from this time on (s); settling bands below.
+TRANSIENT = 1.0
+ERROR_BAND = 0.05
+STATE_BAND = 0.01
+
+METRIC_COLUMNS = [
+    ("max_error", "max |e| after transient"),
+    ("rms_error", "RMS e after transient"),
+    ("iae", "IAE"),
+    ("peak_u", "peak |u|"),
+    ("peak_u_steady", "peak |u| after transient"),
+    ("energy", "∫u² dt"),
+    ("settling_time", "settling time (s)"),
+    ("nfev", "RHS evaluations"),
+    ("wall_time", "wall time (s)"),
+]
+CLAIM_COLUMNS = [("measured", "measured"), ("verdict", "borne out?")]
+
+
+def run_all(horizon41: float = 5.0, horizon42: float = 15.0) -> dict:
+    """Simulate every run of Section IV; ``{(example, controller, tau): response}``."""
+    runs = {}
+    for tau in (0.01, 0.005):
+        for ctrl in paper.EXAMPLES["4.1"]:
+            runs["4.1", ctrl, tau] = paper.example_41(ctrl, tau, horizon=horizon41).simulate()
+    for ctrl in paper.EXAMPLES["4.2"]:
+        runs["4.2", ctrl, None] = paper.example_42(ctrl, horizon=horizon42).simulate()
+    return runs
+
+
+def _state_norm(resp):
+    return np.hypot(signal(resp, "x1"), signal(resp, "x2"))
+
+
+def metrics_rows(runs: dict, transient: float = TRANSIENT) -> list[dict]:
+    """One row of `tracking_metrics` per run (Example 4.2: e = x1, band on |x|)."""
+    rows = []
+    for (example, ctrl, tau), resp in runs.items():
+        name = f"Ex {example} {ctrl.upper()}" + (f" tau={tau:g}" if tau else "")
+        m = tracking_metrics(resp, transient=min(transient, resp.time[-1] / 2), band=ERROR_BAND)
+        if example == "4.2":
+            m["settling_time"] = settling_time(resp.time, _state_norm(resp), STATE_BAND)
+        rows.append({"run": name} | m)
+    return rows
+
+
+def claims_rows(runs: dict, rows: list[dict]) -> list[dict]:
+    """Each claim of Section IV with the numbers behind it and a verdict."""
+    by = {r["run"]: r for r in rows}
+    taus = (0.01, 0.005)
+
+    def pair(tau, key):
+        return by[f"Ex 4.1 FTDSC tau={tau:g}"][key], by[f"Ex 4.1 DSC tau={tau:g}"][key]
+
+    def compare(claim, keys, label):
+        parts, wins = [], []
+        for tau in taus:
+            for key in keys:
+                f, d = pair(tau, key)
+                parts.append(f"tau={tau:g} {label[key]}: FTDSC {f:.4g} vs DSC {d:.4g}")
+                wins.append(f < d)
+        verdict = "yes" if all(wins) else ("no" if not any(wins) else "partly")
+        return {"run": claim, "measured": "; ".join(parts), "verdict": verdict}
+
+    labels = {
+        "settling_time": f"time into |e| <= {ERROR_BAND:g} (s)",
+        "max_error": f"max |e| after {TRANSIENT:g} s",
+        "rms_error": f"RMS e after {TRANSIENT:g} s",
+        "peak_u": "peak |u|",
+        "energy": "∫u² dt",
+        "peak_u_steady": f"peak |u| after {TRANSIENT:g} s",
+    }
+    out = [
+        compare("Ex 4.1: FTDSC has a faster transient than DSC", ["settling_time"], labels),
+        compare(
+            "Ex 4.1: FTDSC tracks with a smaller error than DSC", ["max_error", "rms_error"], labels
+        ),
+        compare("Ex 4.1: FTDSC needs less control input than DSC", ["peak_u", "energy"], labels),
+        compare(
+            "Ex 4.1: ... and less control input after the transient", ["peak_u_steady"], labels
+        ),
+    ]
+    parts, ok = [], []
+    for ctrl in paper.EXAMPLES["4.2"]:
+        resp = runs["4.2", ctrl, None]
+        norm = _state_norm(resp)
+        t_in = settling_time(resp.time, norm, STATE_BAND)
+        parts.append(
+            f"{ctrl.upper()}: |x| enters and stays within {STATE_BAND:g} at t = {t_in:.3g} s, "
+            f"|x(T)| = {norm[-1]:.2g}"
+        )
+        ok.append(bool(np.isfinite(t_in)))
+    out.append(
+        {
+            "run": "Ex 4.2: FTDSC and FTS both stabilise the double integrator",
+            "measured": "; ".join(parts),
+            "verdict": "yes" if all(ok) else ("no" if not any(ok) else "partly"),
+        }
+    )
+    return out
+
+
+def write_tables(rows: list[dict], out: Path, stem: str, columns, first: str = "run") -> None:
+    """Write ``rows`` as ``stem.csv`` and ``stem.md`` (Markdown table)."""
+    keys = ["run"] + [k for k, _ in columns]
+    with open(out / f"{stem}.csv", "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=keys, extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+    header = [first] + [title for _, title in columns]
+    lines = [_md_row(header), "|" + "---|" * len(header)]
+    lines += [_md_row([row["run"]] + [_fmt(row.get(k)) for k, _ in columns]) for row in rows]
+    (out / f"{stem}.md").write_text("\n".join(lines) + "\n")
+
+
+def _md_row(cells) -> str:
+    return "| " + " | ".join(str(c).replace("|", r"\|") for c in cells) + " |"
+
+
+def _fmt(value) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return "" if value is None else str(value)
+
+
+def write_figures(runs: dict, out: Path) -> list[Path]:
+    """Figures 1-6 laid out like the paper's."""
+    import matplotlib.pyplot as plt
+
+    from .plotting import plot_comparison, plot_signals
+
+    paths = []
+
+    def save(fig, name):
+        fig.tight_layout()
+        fig.savefig(out / name, dpi=120)
+        plt.close(fig)
+        paths.append(out / name)
+
+    for k, (tau, ulim) in enumerate([(0.01, 1.5e4), (0.005, 2.5e4)]):
+        pair = {
+            "FTDSC": runs["4.1", "ftdsc", tau],
+            "DSC": runs["4.1", "dsc", tau],
+        }
+        fig, ax = plt.subplots(figsize=(7, 4))
+        plot_comparison(pair, "e", ax, ylim=(-0.05, 0.2))
+        ax.set_title(f"Fig. {2 * k + 1}: tracking error, Example 4.1, τ = {tau:g}")
+        save(fig, f"fig{2 * k + 1}_tracking_error_tau{tau:g}.png")
+        fig, ax = plt.subplots(figsize=(7, 4))
+        plot_comparison(pair, "u", ax, ylim=(-ulim, ulim))
+        ax.set_title(f"Fig. {2 * k + 2}: control signal, Example 4.1, τ = {tau:g}")
+        save(fig, f"fig{2 * k + 2}_control_tau{tau:g}.png")
+    for number, ctrl in ((5, "ftdsc"), (6, "fts")):
+        fig, ax = plt.subplots(figsize=(7, 4))
+        plot_signals(runs["4.2", ctrl, None], ["x1", "x2"], ax)
+        ax.set_ylabel("state")
+        ax.set_title(f"Fig. {number}: state trajectories under {ctrl.upper()}, Example 4.2")
+        save(fig, f"fig{number}_states_{ctrl}.png")
+    return paths
+
+
+def reproduce(out: Path, horizon41: float = 5.0, horizon42: float = 15.0) -> dict:
+    """Run Section IV and write figures, ``metrics.{md,csv}`` and ``claims.{md,csv}``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    runs = run_all(horizon41, horizon42)
+    rows = metrics_rows(runs)
+    claims = claims_rows(runs, rows)
+    write_tables(rows, out, "metrics", METRIC_COLUMNS)
+    write_tables(claims, out, "claims", CLAIM_COLUMNS, first="claim")
+    figures = write_figures(runs, out)
+    return {
+        "runs": runs,
+        "metrics": rows,
+        "claims": claims,
+        "figures": figures,
+        "wall_time": time.perf_counter() - start,
+    }
