@@ -85,7 +85,8 @@ def ftdsc_law(
             gamma = gamma_from_bound(r, p["epsilon"])
             return p[k_key] * _sig_scalar(s, p["alpha"]) + gamma * s
 
-    return _law_block(model, i, feedback, params, name or f"law{i}")
+    reads_states = gamma is None and model.bounds[i - 1] is not None
+    return _law_block(model, i, feedback, params, name or f"law{i}", reads_states)
 
 
 def gamma_from_bound(rho: float, epsilon: float) -> float:

@@ -82,14 +82,20 @@ def sine_reference(
     phase = _real("phase", phase)
     offset = _real("offset", offset)
     order = _check_order(order)
-    half_pi = 0.5 * math.pi
+    signs = [(1.0, 0), (1.0, 1), (-1.0, 0), (-1.0, 1)]  # d^k sin = sin, cos, -sin, -cos
 
     def outfcn(t, x, u, params):
         w = 2.0 * math.pi * params["ref_frequency"]
         a = params["ref_amplitude"]
-        y = np.array([a * w**k * math.sin(w * t + phase + k * half_pi) for k in range(order + 1)])
+        arg = w * t + phase
+        trig = (math.sin(arg), math.cos(arg))
+        y = []
+        for k in range(order + 1):
+            sign, which = signs[k % 4]
+            y.append(sign * a * trig[which])
+            a *= w
         y[0] += offset
-        return y
+        return np.array(y)
 
     return _source(outfcn, order, {"ref_amplitude": amplitude, "ref_frequency": frequency}, name)
 

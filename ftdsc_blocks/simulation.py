@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import time
+import weakref
 from collections.abc import Mapping
 
 import control as ct
 import numpy as np
 from scipy.integrate import solve_ivp
+
+from .engine import NotCompilable, compile_diagram
 
 #: Solver settings used by `simulate` unless overridden (see its docstring).
 DEFAULTS = {
@@ -19,6 +22,26 @@ DEFAULTS = {
     "max_state": 1e8,
     "n_points": 2001,
 }
+
+
+ENGINES = ("auto", "compiled", "python-control")
+_COMPILED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _engine(loop, engine: str):
+    """``(rhs, out, name)`` of a loop: compiled once and cached, or python-control's own."""
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
+    if engine != "python-control":
+        try:
+            compiled = _COMPILED.get(loop)
+            if compiled is None:
+                compiled = _COMPILED[loop] = compile_diagram(loop)
+            return compiled.rhs, compiled.out, "compiled"
+        except NotCompilable:
+            if engine == "compiled":
+                raise
+    return loop._rhs, loop._out, "python-control"
 
 
 class SimulationError(RuntimeError):
@@ -84,6 +107,7 @@ def simulate(
     t_eval=None,
     max_nfev: int = DEFAULTS["max_nfev"],
     max_state: float = DEFAULTS["max_state"],
+    engine: str = "auto",
 ) -> ct.TimeResponseData:
     """Simulate a closed loop (no external inputs) from ``x0``.
 
@@ -114,12 +138,20 @@ def simulate(
         says at which time the solver was crawling.
     max_state : float, optional
         A state larger than this in magnitude counts as divergence.
+    engine : {"auto", "compiled", "python-control"}
+        How the loop's right-hand side is evaluated. ``"compiled"``
+        flattens the diagram once into one evaluation pass (see
+        `ftdsc_blocks.engine`); ``"python-control"`` uses the loop's own
+        ``_rhs``/``_out``, as `control.input_output_response` does;
+        ``"auto"`` (default) compiles and falls back to python-control for
+        a diagram it cannot compile. Both give the same trajectories.
 
     Returns
     -------
     control.TimeResponseData
         Outputs, states and parameters labelled as in the loop, with
-        ``.nfev`` (right-hand-side evaluations) and ``.wall_time`` (s) added.
+        ``.nfev`` (right-hand-side evaluations), ``.wall_time`` (s) and
+        ``.engine`` added.
 
     Raises
     ------
@@ -172,11 +204,12 @@ def simulate(
         raise ValueError(
             f"params {unknown} are not parameters of this loop; it has {sorted(loop.params)}"
         )
+    loop_rhs, loop_out, engine_used = _engine(loop, engine)
     loop._update_params(params)
     no_input = np.zeros(0)
 
     def rhs(t, x):
-        return loop._rhs(t, x, no_input)
+        return loop_rhs(t, x, no_input)
 
     guard = _Guard(rhs, loop.state_labels, max_nfev, max_state)
     start = time.perf_counter()
@@ -197,7 +230,7 @@ def simulate(
             guard.t,
             guard.nfev,
         )
-    y = np.column_stack([loop._out(t, x, no_input) for t, x in zip(soln.t, soln.y.T)])
+    y = np.column_stack([loop_out(t, x, no_input) for t, x in zip(soln.t, soln.y.T)])
     wall = time.perf_counter() - start
     if not np.all(np.isfinite(y)):
         k = int(np.argmax(~np.all(np.isfinite(y), axis=0)))
@@ -221,4 +254,5 @@ def simulate(
     )
     resp.nfev = guard.nfev
     resp.wall_time = wall
+    resp.engine = engine_used
     return resp

@@ -43,19 +43,26 @@ def _check_step(model, i) -> int:
     return n
 
 
-def _law_block(model, i, feedback, params, name) -> ct.NonlinearIOSystem:
-    """Assemble the block of step i around ``feedback(s, x, params)``."""
+def _law_block(model, i, feedback, params, name, reads_states=False) -> ct.NonlinearIOSystem:
+    """Assemble the block of step i around ``feedback(s, x, params)``.
+
+    ``x`` (the states x1..xi) is passed to ``feedback`` only when
+    ``reads_states`` says it uses them; otherwise it is None.
+    """
     n = model.order
     inputs, outputs = law_signal_names(n, i)
     nominal = model.nominal[i - 1]
+    reads_states = reads_states or nominal is not None
 
     def outfcn(t, x, u, params):
-        xs = u[:i]
-        s = u[i - 1] - u[i]
-        out = u[i + 1] - feedback(s, xs, params)
+        # Python floats: several times cheaper than numpy scalars at this size
+        v = u.tolist()
+        s = v[i - 1] - v[i]
+        xs = u[:i] if reads_states else None
+        out = v[i + 1] - feedback(s, xs, params)
         if nominal is not None:
             out -= nominal(xs)
-        return np.array([out, s])
+        return np.array((out, s))
 
     return ct.nlsys(None, outfcn, inputs=inputs, outputs=outputs, params=params, name=name)
 

@@ -4,11 +4,6 @@ import pytest
 import ftdsc_blocks as fb
 
 
-def flat_sig(s, a):
-    """The sign-preserving power, written out independently of the library."""
-    return np.sign(s) * np.abs(s) ** a
-
-
 @pytest.fixture
 def ex41_model():
     """Example 4.1's plant: Δf1 = x1² sin x1, bounded by x1²."""

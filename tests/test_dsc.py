@@ -1,31 +1,9 @@
 import numpy as np
 import pytest
+from flat_models import dsc_flat
 from scipy.integrate import solve_ivp
 
 import ftdsc_blocks as fb
-
-TWO_PI = 2 * np.pi
-
-
-def dsc_flat(K, tau):
-    """Swaroop et al.'s DSC on Example 4.1's plant, as one function."""
-
-    def parts(t, z):
-        x1, x2, x3, x2d, x3d = z
-        s1 = x1 - np.sin(TWO_PI * t)
-        x2bar = -K[0] * s1 + TWO_PI * np.cos(TWO_PI * t)
-        x2d_dot = (x2bar - x2d) / tau
-        s2 = x2 - x2d
-        x3bar = -K[1] * s2 + x2d_dot
-        x3d_dot = (x3bar - x3d) / tau
-        u = -K[2] * (x3 - x3d) + x3d_dot
-        return x2bar, x3bar, x2d_dot, x3d_dot, u
-
-    def rhs(t, z):
-        _, _, x2d_dot, x3d_dot, u = parts(t, z)
-        return [z[1] + z[0] ** 2 * np.sin(z[0]), z[2], u, x2d_dot, x3d_dot]
-
-    return rhs, parts
 
 
 def test_dsc_example_41_matches_flat_rhs(ex41_model):

@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from conftest import flat_sig
+from flat_models import flat_sig
 
 import ftdsc_blocks as fb
 
