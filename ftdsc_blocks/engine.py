@@ -30,6 +30,7 @@ import control as ct
 import numpy as np
 from scipy.linalg import block_diag
 
+from ._values import _is_list_block
 from .filters import FirstOrderFilter
 from .model import StrictFeedbackPlant
 
@@ -107,15 +108,6 @@ def _has_feedthrough(sys, rng) -> bool:
     return False
 
 
-def _is_own(sys) -> bool:
-    """Blocks built by this library, whose functions return flat float arrays."""
-    return (
-        isinstance(sys, ct.NonlinearIOSystem)
-        and not isinstance(sys, ct.StateSpace)
-        and (getattr(sys.outfcn, "__module__", "") or "").startswith("ftdsc_blocks.")
-    )
-
-
 class CompiledDiagram:
     """Flat ``rhs(t, x, u)`` and ``out(t, x, u)`` of a diagram, one pass per call.
 
@@ -145,34 +137,64 @@ class CompiledDiagram:
             raise NotCompilable("state count of the leaves does not match the diagram")
         self.leaves = leaves
         self.order, feeds = _evaluation_order(leaves, A, np.random.default_rng(0))
-        self.rhs, self.out = _generate(leaves, self.order, feeds, A, B, C, D, sys.nstates)
+        self._bind, self._own, self.source = _generate(
+            leaves, self.order, feeds, A, B, C, D, sys.nstates
+        )
+
+    def bind(self):
+        """``(rhs, out)`` with every block's current parameters bound in.
+
+        python-control replaces a block's ``_current_params`` on every
+        ``_update_params``; binding them once per simulation spares a lookup
+        per block and per call, and keeps a run's parameters fixed.
+        """
+        return self._bind(*[leaf.sys._current_params for leaf in self._own])
+
+    def rhs(self, t, x, u):
+        """Right-hand side with the blocks' current parameters."""
+        return self.bind()[0](t, x, u)
+
+    def out(self, t, x, u):
+        """Outputs with the blocks' current parameters."""
+        return self.bind()[1](t, x, u)
 
 
 def _generate(leaves, order, feeds, A, B, C, D, nstates):
-    """Source of the flat functions, compiled once with the leaves bound as constants."""
+    """Source of the flat functions, compiled once with the leaves bound as constants.
+
+    Values pass between blocks as Python lists of floats (see
+    `ftdsc_blocks._values`); a block of another origin gets arrays and its
+    results are turned into lists.
+    """
     env = {"np": np, "E": np.zeros(0), "C": C, "D": D}
     owner = {}  # index into all leaf outputs -> (leaf number, local index)
     for k, leaf in enumerate(leaves):
         for m in range(leaf.sys.noutputs):
             owner[leaf.ys.start + m] = (k, m)
+    lists = [_is_list_block(leaf.sys) for leaf in leaves]
 
     def inputs(k, leaf):
         if leaf.sys.ninputs == 0:
-            return "E"
+            return "[]" if lists[k] else "E"
         rows, ext = A[leaf.us], B[leaf.us]
         if not np.any(ext) and np.all((rows == 0) | (rows == 1)) and np.all(rows.sum(1) == 1):
             src = [owner[j] for j in np.argmax(rows, axis=1)]
             j, m = src[0]
             if src == [(j, m + d) for d in range(len(src))]:  # a run of one block's outputs
-                return f"y{j}[{m}:{m + len(src)}]"
-            return "np.array((" + ", ".join(f"y{j}[{m}]" for j, m in src) + ",))"
+                items = f"y{j}[{m}:{m + len(src)}]"
+            else:
+                items = "[" + ", ".join(f"y{j}[{m}]" for j, m in src) + "]"
+            return items if lists[k] else f"np.array({items})"
         env[f"A{k}"], env[f"B{k}"] = rows, ext
         return f"(A{k} @ Y() + B{k} @ u)"
 
-    def state(leaf):
-        return "E" if leaf.sys.nstates == 0 else f"x[{leaf.xs.start}:{leaf.xs.stop}]"
+    def state(k, leaf):
+        a, b = leaf.xs.start, leaf.xs.stop
+        if lists[k]:
+            return f"xl[{a}:{b}]" if leaf.sys.nstates else "[]"
+        return f"x[{a}:{b}]" if leaf.sys.nstates else "E"
 
-    body = []
+    body = ["    xl = x.tolist()"]
     for leaf in order:
         k = leaves.index(leaf)
         sys = leaf.sys
@@ -181,21 +203,22 @@ def _generate(leaves, order, feeds, A, B, C, D, nstates):
             body.append(f"    u{k} = {inputs(k, leaf)}")
             u_k = f"u{k}"
         else:  # its outputs do not read its inputs, which may not be computed yet
-            env[f"z{k}"] = np.zeros(sys.ninputs)
+            env[f"z{k}"] = [0.0] * sys.ninputs if lists[k] else np.zeros(sys.ninputs)
             u_k = f"z{k}"
         if isinstance(sys, ct.StateSpace):
             env[f"c{k}"] = np.asarray(sys.C, float)
-            call = f"c{k} @ {state(leaf)}"
+            call = f"c{k} @ {state(k, leaf)}"
             if feeds[k]:
                 env[f"d{k}"] = np.asarray(sys.D, float)
                 call += f" + d{k} @ {u_k}"
-        elif _is_own(sys):
+            call = f"({call}).tolist()"
+        elif lists[k]:
             env[f"o{k}"] = sys.outfcn
-            call = f"o{k}(t, {state(leaf)}, {u_k}, s{k}._current_params)"
+            call = f"o{k}(t, {state(k, leaf)}, {u_k}, p{k})"
         else:
-            call = f"s{k}._out(t, {state(leaf)}, {u_k})"
+            call = f"s{k}._out(t, {state(k, leaf)}, {u_k}).tolist()"
         body.append(f"    y{k} = {call}")
-    outputs = "np.concatenate((" + ", ".join(f"y{k}" for k in range(len(leaves))) + ",))"
+    outputs = "np.array(" + " + ".join(f"y{k}" for k in range(len(leaves))) + ")"
     # Y() is needed only by blocks wired through a general linear map
     head = [f"    def Y(): return {outputs}"] if any(k.startswith("A") for k in env) else []
 
@@ -207,33 +230,32 @@ def _generate(leaves, order, feeds, A, B, C, D, nstates):
         u_k = f"u{k}" if feeds[k] else inputs(k, leaf)  # computed above if it feeds through
         if isinstance(sys, ct.StateSpace):
             env[f"a{k}"], env[f"b{k}"] = np.asarray(sys.A, float), np.asarray(sys.B, float)
-            derivs.append(f"a{k} @ {state(leaf)} + b{k} @ {u_k}")
-        elif _is_own(sys):
+            derivs.append(f"(a{k} @ {state(k, leaf)} + b{k} @ {u_k}).tolist()")
+        elif lists[k]:
             env[f"f{k}"] = sys.updfcn
-            derivs.append(f"f{k}(t, {state(leaf)}, {u_k}, s{k}._current_params)")
+            derivs.append(f"f{k}(t, {state(k, leaf)}, {u_k}, p{k})")
         else:
-            derivs.append(f"s{k}._rhs(t, {state(leaf)}, {u_k})")
-    dx = "np.concatenate((" + ", ".join(derivs) + ",))" if derivs else "E"
+            derivs.append(f"s{k}._rhs(t, {state(k, leaf)}, {u_k}).tolist()")
+    dx = "np.array(" + " + ".join(derivs) + ")" if derivs else "E"
 
-    source = "\n".join(
-        [
-            "def rhs(t, x, u):",
-            *head,
-            *body,
-            f"    return {dx}",
-            "",
-            "def out(t, x, u):",
-            *head,
-            *body,
-            f"    y = C @ {outputs}",
-            "    return y + D @ u" if np.any(D) else "    return y",
-        ]
-    )
+    own = [leaf for k, leaf in enumerate(leaves) if lists[k]]
+    args = ", ".join(f"p{leaves.index(leaf)}" for leaf in own)
+    lines = [
+        "def rhs(t, x, u):",
+        *head,
+        *body,
+        f"    return {dx}",
+        "def out(t, x, u):",
+        *head,
+        *body,
+        f"    y = C @ {outputs}",
+        "    return y + D @ u" if np.any(D) else "    return y",
+        "return rhs, out",
+    ]
+    source = f"def bind({args}):\n" + "\n".join("    " + line for line in lines)
     namespace = dict(env)
     exec(compile(source, "<compiled diagram>", "exec"), namespace)  # noqa: S102
-    rhs, out = namespace["rhs"], namespace["out"]
-    rhs.source = out.source = source
-    return rhs, out
+    return namespace["bind"], own, source
 
 
 def _evaluation_order(leaves, A, rng):

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import control as ct
-import numpy as np
 
 from ._checks import _positive
+from ._values import _floats, _takes_lists
 
 
 class FirstOrderFilter(ct.NonlinearIOSystem):
@@ -58,10 +58,11 @@ def first_order_filter(i: int, tau: float, *, name: str | None = None) -> FirstO
     tau = _positive(key, tau)
 
     def updfcn(t, x, u, params):
-        return (u - x) / params[key]
+        return [(_floats(u)[0] - _floats(x)[0]) / params[key]]
 
     def outfcn(t, x, u, params):
-        return np.array([x[0], (u[0] - x[0]) / params[key]])
+        xd = _floats(x)[0]
+        return [xd, (_floats(u)[0] - xd) / params[key]]
 
     block = FirstOrderFilter(
         updfcn,
@@ -73,4 +74,4 @@ def first_order_filter(i: int, tau: float, *, name: str | None = None) -> FirstO
         name=name or f"filter{i}",
     )
     block.index = i
-    return block
+    return _takes_lists(block)

@@ -17,9 +17,9 @@ from collections.abc import Sequence
 from fractions import Fraction
 
 import control as ct
-import numpy as np
 
 from ._checks import _per_step, _positive
+from ._values import _floats, _takes_lists
 from .model import StrictFeedbackModel
 from .powers import _sig_scalar
 
@@ -93,13 +93,14 @@ def fts_controller(
     keys = [f"beta{k}" for k in range(1, n + 1)]
 
     def outfcn(t, x, u, params):
+        v = _floats(u)
         target = 0.0  # x_k*
         for k in range(n):
-            xi = _sig_scalar(u[k], 1.0 / q[k]) - _sig_scalar(target, 1.0 / q[k])
+            xi = _sig_scalar(v[k], 1.0 / q[k]) - _sig_scalar(target, 1.0 / q[k])
             target = -params[keys[k]] * _sig_scalar(xi, q[k + 1])
-        return np.array([target])
+        return [target]
 
-    return ct.nlsys(
+    block = ct.nlsys(
         None,
         outfcn,
         inputs=[f"x{k}" for k in range(1, n + 1)],
@@ -107,3 +108,4 @@ def fts_controller(
         params=dict(zip(keys, betas)),
         name=name,
     )
+    return _takes_lists(block)

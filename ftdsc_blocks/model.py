@@ -8,6 +8,7 @@ import control as ct
 import numpy as np
 
 from ._checks import _finite_at, _nonnegative
+from ._values import _floats, _takes_lists
 
 Term = Callable[[np.ndarray], float]
 
@@ -166,19 +167,20 @@ def plant(
     uncertain = [(i, f) for i, f in enumerate(model.uncertainty) if f is not None]
 
     def updfcn(t, x, u, params):
-        dx = np.empty(n)
-        dx[:-1] = x[1:]
-        dx[-1] = u[0]
-        for i, f in nominal:
-            dx[i] += f(x[: i + 1])
-        if uncertain:
+        xl = _floats(x)
+        dx = xl[1:]
+        dx.append(_floats(u)[0])
+        if nominal or uncertain:
+            xa = np.asarray(x)  # the model's terms take arrays
+            for i, f in nominal:
+                dx[i] += f(xa[: i + 1])
             k = params["uncertainty_scale"]
             for i, f in uncertain:
-                dx[i] += k * f(x[: i + 1])
+                dx[i] += k * f(xa[: i + 1])
         return dx
 
     def outfcn(t, x, u, params):
-        return x
+        return _floats(x)
 
     states = [f"x{i}" for i in range(1, n + 1)]
     block = StrictFeedbackPlant(
@@ -191,4 +193,4 @@ def plant(
         name=name,
     )
     block.model = model
-    return block
+    return _takes_lists(block)

@@ -10,9 +10,9 @@ import math
 from collections.abc import Callable, Sequence
 
 import control as ct
-import numpy as np
 
 from ._checks import _finite_at, _positive, _real
+from ._values import _takes_lists
 
 
 def reference_signal_names(order: int) -> list[str]:
@@ -34,7 +34,7 @@ def _check_order(order) -> int:
 
 
 def _source(outfcn, order: int, params: dict, name: str) -> ct.NonlinearIOSystem:
-    return ct.nlsys(
+    block = ct.nlsys(
         None,
         outfcn,
         inputs=0,
@@ -42,6 +42,7 @@ def _source(outfcn, order: int, params: dict, name: str) -> ct.NonlinearIOSystem
         params=params,
         name=name,
     )
+    return _takes_lists(block)
 
 
 def sine_reference(
@@ -95,7 +96,7 @@ def sine_reference(
             y.append(sign * a * trig[which])
             a *= w
         y[0] += offset
-        return np.array(y)
+        return y
 
     return _source(outfcn, order, {"ref_amplitude": amplitude, "ref_frequency": frequency}, name)
 
@@ -115,9 +116,7 @@ def constant_reference(
     order = _check_order(order)
 
     def outfcn(t, x, u, params):
-        y = np.zeros(order + 1)
-        y[0] = params["ref_value"]
-        return y
+        return [params["ref_value"]] + [0.0] * order
 
     return _source(outfcn, order, {"ref_value": value}, name)
 
@@ -162,6 +161,6 @@ def function_reference(
         _finite_at("fun" if k == 0 else f"derivatives[{k - 1}]", f, 0.0, "at t = 0")
 
     def outfcn(t, x, u, params):
-        return np.array([f(t) for f in funs], dtype=float)
+        return [float(f(t)) for f in funs]
 
     return _source(outfcn, len(funs) - 1, {}, name)

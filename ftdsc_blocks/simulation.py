@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 import weakref
 from collections.abc import Mapping
@@ -9,6 +10,7 @@ from collections.abc import Mapping
 import control as ct
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.optimize import OptimizeResult
 
 from .engine import NotCompilable, compile_diagram
 
@@ -29,7 +31,7 @@ _COMPILED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _engine(loop, engine: str):
-    """``(rhs, out, name)`` of a loop: compiled once and cached, or python-control's own."""
+    """A loop's compiled diagram (cached) or None for python-control's own evaluation."""
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
     if engine != "python-control":
@@ -37,11 +39,11 @@ def _engine(loop, engine: str):
             compiled = _COMPILED.get(loop)
             if compiled is None:
                 compiled = _COMPILED[loop] = compile_diagram(loop)
-            return compiled.rhs, compiled.out, "compiled"
+            return compiled
         except NotCompilable:
             if engine == "compiled":
                 raise
-    return loop._rhs, loop._out, "python-control"
+    return None
 
 
 class SimulationError(RuntimeError):
@@ -58,40 +60,73 @@ class SimulationError(RuntimeError):
 
 
 class _Guard:
-    """Wraps a right-hand side: counts calls, stops on non-finite or huge states."""
+    """Wraps a right-hand side: counts calls, stops on non-finite or huge states.
+
+    ``guard.fun`` is what the solver calls; its check is one dot product, so
+    that it costs little next to the right-hand side.
+    """
 
     def __init__(self, rhs, labels, max_nfev, max_state):
-        self.rhs, self.labels = rhs, labels
-        self.max_nfev, self.max_state = max_nfev, max_state
-        self.nfev = 0
-        self.t = 0.0
+        self.labels, self.max_nfev, self.max_state = labels, max_nfev, max_state
+        self.nfev, self.t = 0, 0.0
+        limit = max_state * max_state
+        no_input = np.zeros(0)
 
-    def __call__(self, t, x):
-        self.nfev += 1
+        def fun(t, x):
+            self.nfev += 1
+            self.t = t
+            if self.nfev > max_nfev:
+                self._budget(t)
+            # A non-finite derivative shows in the next state the solver tries.
+            if not x @ x <= limit:
+                self._diverged(t, x)
+            return rhs(t, x, no_input)
+
+        self.fun = fun
+
+    def _budget(self, t):
         self.t = t
-        if self.nfev > self.max_nfev:
-            raise SimulationError(
-                f"stopped at t = {t:.6g} s after {self.max_nfev} right-hand-side "
-                "evaluations (max_nfev); the solver is crawling, typically near a "
-                "non-Lipschitz point: loosen atol, set max_step, use a fixed-step "
-                "method, or raise max_nfev",
-                t,
-                self.nfev,
-            )
-        dx = self.rhs(t, x)
-        if not (np.all(np.isfinite(dx)) and np.all(np.abs(x) <= self.max_state)):
-            bad = [
-                lbl
-                for lbl, xi, di in zip(self.labels, x, dx)
-                if not (np.isfinite(di) and abs(xi) <= self.max_state)
-            ]
-            raise SimulationError(
-                f"simulation diverged at t = {t:.6g} s: state(s) {bad} are not finite "
-                f"or exceed max_state = {self.max_state:g}",
-                t,
-                self.nfev,
-            )
-        return dx
+        raise SimulationError(
+            f"stopped at t = {t:.6g} s after {self.max_nfev} right-hand-side "
+            "evaluations (max_nfev); the solver is crawling, typically near a "
+            "non-Lipschitz point: loosen atol, set max_step, use the fixed-step "
+            "method 'RK4', or raise max_nfev",
+            t,
+            self.nfev,
+        )
+
+    def _diverged(self, t, x):
+        self.t = t
+        bad = [lbl for lbl, xi in zip(self.labels, x) if not abs(xi) <= self.max_state]
+        raise SimulationError(
+            f"simulation diverged at t = {t:.6g} s: state(s) {bad} are not finite "
+            f"or exceed max_state = {self.max_state:g}",
+            t,
+            self.nfev,
+        )
+
+
+def _rk4(fun, t_eval, x0, step):
+    """Classical fixed-step Runge-Kutta through every report time.
+
+    Each report interval is cut into equal steps no longer than ``step``, so
+    the cost is known in advance: 4 evaluations per step.
+    """
+    y = np.empty((x0.size, t_eval.size))
+    y[:, 0] = x = x0
+    for k in range(1, t_eval.size):
+        t, span = t_eval[k - 1], t_eval[k] - t_eval[k - 1]
+        m = max(1, math.ceil(span / step - 1e-9))
+        h = span / m
+        for _ in range(m):
+            k1 = fun(t, x)
+            k2 = fun(t + h / 2, x + h / 2 * k1)
+            k3 = fun(t + h / 2, x + h / 2 * k2)
+            k4 = fun(t + h, x + h * k3)
+            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            t += h
+        y[:, k] = x
+    return OptimizeResult(t=t_eval, y=y, success=True, message="")
 
 
 def simulate(
@@ -125,7 +160,11 @@ def simulate(
         Parameter values for this run (``{"K2": 40, "tau3": 0.005}``); the
         blocks' defaults otherwise.
     method, rtol, atol, max_step
-        Passed to `scipy.integrate.solve_ivp`. Defaults: ``LSODA`` with
+        Passed to `scipy.integrate.solve_ivp`; ``method="RK4"`` is instead
+        the classical fixed-step Runge-Kutta method with step ``max_step``
+        (cost known in advance, 4 evaluations a step; ``rtol``/``atol``
+        unused), for loops whose adaptive cost runs away near a
+        non-Lipschitz point. Defaults: ``LSODA`` with
         ``rtol = atol = 1e-6``. The laws are not Lipschitz at s_i = 0 and the
         filters make the loop mildly stiff (1/τ of several hundred): LSODA
         switches to a stiff method where needed, and an absolute tolerance
@@ -150,7 +189,8 @@ def simulate(
     -------
     control.TimeResponseData
         Outputs, states and parameters labelled as in the loop, with
-        ``.nfev`` (right-hand-side evaluations), ``.wall_time`` (s) and
+        ``.nfev`` (right-hand-side evaluations), ``.wall_time`` (s, of
+        which ``.solve_time`` integrating, the rest evaluating outputs) and
         ``.engine`` added.
 
     Raises
@@ -195,6 +235,8 @@ def simulate(
         raise ValueError(
             f"x0 must have {loop.nstates} entries ({loop.state_labels}), got {x0.size}"
         )
+    if method == "RK4" and not (0 < max_step < np.inf):
+        raise ValueError("method 'RK4' is fixed-step: give max_step, the step size (s)")
     if max_nfev < 1:
         raise ValueError(f"max_nfev must be a positive integer, got {max_nfev}")
 
@@ -204,26 +246,36 @@ def simulate(
         raise ValueError(
             f"params {unknown} are not parameters of this loop; it has {sorted(loop.params)}"
         )
-    loop_rhs, loop_out, engine_used = _engine(loop, engine)
+    compiled = _engine(loop, engine)
     loop._update_params(params)
+    if compiled is not None:
+        (loop_rhs, loop_out), engine_used = compiled.bind(), "compiled"
+    else:
+        loop_rhs, loop_out, engine_used = loop._rhs, loop._out, "python-control"
     no_input = np.zeros(0)
 
-    def rhs(t, x):
-        return loop_rhs(t, x, no_input)
-
-    guard = _Guard(rhs, loop.state_labels, max_nfev, max_state)
+    guard = _Guard(loop_rhs, loop.state_labels, max_nfev, max_state)
     start = time.perf_counter()
-    guard(t_eval[0], x0)  # fail at t0 already if the blocks give no finite value
-    soln = solve_ivp(
-        guard,
-        (t_eval[0], t_eval[-1]),
-        x0,
-        method=method,
-        t_eval=t_eval,
-        rtol=rtol,
-        atol=atol,
-        max_step=max_step,
-    )
+    if not np.all(np.isfinite(guard.fun(t_eval[0], x0))):  # fail at t0 if the blocks do
+        raise SimulationError(
+            f"right-hand side is not finite at t = {t_eval[0]:.6g} s, the initial state",
+            t_eval[0],
+            guard.nfev,
+        )
+    if method == "RK4":
+        soln = _rk4(guard.fun, t_eval, x0, max_step)
+    else:
+        soln = solve_ivp(
+            guard.fun,
+            (t_eval[0], t_eval[-1]),
+            x0,
+            method=method,
+            t_eval=t_eval,
+            rtol=rtol,
+            atol=atol,
+            max_step=max_step,
+        )
+    solve_time = time.perf_counter() - start
     if not soln.success:
         raise SimulationError(
             f"solver {method} failed at t = {guard.t:.6g} s: {soln.message}",
@@ -254,5 +306,6 @@ def simulate(
     )
     resp.nfev = guard.nfev
     resp.wall_time = wall
+    resp.solve_time = solve_time
     resp.engine = engine_used
     return resp

@@ -15,6 +15,7 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
+from ._values import _floats, _takes_lists
 from .filters import first_order_filter
 from .model import StrictFeedbackModel
 
@@ -55,16 +56,17 @@ def _law_block(model, i, feedback, params, name, reads_states=False) -> ct.Nonli
     reads_states = reads_states or nominal is not None
 
     def outfcn(t, x, u, params):
-        # Python floats: several times cheaper than numpy scalars at this size
-        v = u.tolist()
+        v = _floats(u)
         s = v[i - 1] - v[i]
-        xs = u[:i] if reads_states else None
+        xs = np.array(v[:i]) if reads_states else None  # the model's terms take arrays
         out = v[i + 1] - feedback(s, xs, params)
         if nominal is not None:
             out -= nominal(xs)
-        return np.array((out, s))
+        return [out, s]
 
-    return ct.nlsys(None, outfcn, inputs=inputs, outputs=outputs, params=params, name=name)
+    return _takes_lists(
+        ct.nlsys(None, outfcn, inputs=inputs, outputs=outputs, params=params, name=name)
+    )
 
 
 def _dsc_interconnect(

@@ -105,7 +105,8 @@ def fourth_order():
     """A fourth-order loop with nominal terms in every step, mixed constant and bound γ,
     and a function reference: the library's loop and its flat right-hand side.
 
-    Returns ``(loop, rhs, z0)`` with ``z0(xp0)`` the flat initial state.
+    Returns ``(loop, rhs, z0, parts)`` with ``z0(xp0)`` the flat initial state and
+    ``parts(t, z)`` the virtual controls, filter derivatives and u.
     """
     f = [
         lambda x: 0.5 * np.sin(x[0]),
@@ -172,4 +173,4 @@ def fourth_order():
             z[4 + k] = parts(0.0, z)[0][2 + k]
         return z
 
-    return loop, rhs, z0
+    return loop, rhs, z0, parts

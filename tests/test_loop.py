@@ -48,7 +48,7 @@ def test_example_41_matches_flat_rhs(ex41_model, tau):
 
 
 def test_fourth_order_plant_with_nominal_terms_matches_flat_rhs():
-    loop, rhs, flat_z0 = fourth_order()
+    loop, rhs, flat_z0, _ = fourth_order()
     xp0 = [1.0, -0.5, 0.3, 0.0]
     z0 = flat_z0(xp0)
     x0 = fb.initial_state(loop, plant=xp0)

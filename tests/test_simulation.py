@@ -68,3 +68,46 @@ def test_argument_errors(regulator):
         fb.simulate(regulator, -1.0, x0)
     with pytest.raises(ValueError, match="without inputs"):
         fb.simulate(fb.plant(fb.StrictFeedbackModel(order=2)), 1.0, [0, 0])
+
+
+def linear_dsc_loop(K1=2.0, K2=3.0, tau=0.05):
+    """DSC on the double integrator is linear: x' = A x with A written out here."""
+    model = fb.StrictFeedbackModel(order=2)
+    loop = fb.closed_loop(
+        fb.plant(model), fb.dsc_controller(model, K=[K1, K2], tau=tau), fb.constant_reference(0.0)
+    )
+    A = np.array([[0.0, 1.0, 0.0], [-K1 / tau, -K2, K2 - 1 / tau], [-K1 / tau, 0.0, -1 / tau]])
+    return loop, A
+
+
+@pytest.mark.parametrize(
+    "options",
+    [{}, {"method": "RK45", "rtol": 1e-9, "atol": 1e-10}, {"method": "RK4", "max_step": 1e-3}],
+)
+def test_linear_loop_matches_matrix_exponential(options):
+    from scipy.linalg import expm
+
+    loop, A = linear_dsc_loop()
+    x0 = fb.initial_state(loop, plant=[1.0, -0.5])
+    t = np.linspace(0, 4, 81)
+    resp = fb.simulate(loop, t, x0, **options)
+    exact = np.column_stack([expm(A * tk) @ x0 for tk in t])
+    tol = 1e-5 if not options else 1e-7
+    np.testing.assert_allclose(resp.states, exact, atol=tol)
+
+
+def test_rk4_cost_is_known_in_advance():
+    loop, _ = linear_dsc_loop()
+    x0 = fb.initial_state(loop, plant=[1.0, 0.0])
+    resp = fb.simulate(loop, np.linspace(0, 1, 11), x0, method="RK4", max_step=0.01)
+    assert resp.nfev == 1 + 4 * 100  # one check at t0, then 10 steps per interval
+    with pytest.raises(ValueError, match="'RK4' is fixed-step: give max_step"):
+        fb.simulate(loop, 1.0, x0, method="RK4")
+
+
+def test_rk4_divergence_is_reported():
+    model = fb.StrictFeedbackModel(nominal=[lambda x: x[0] ** 2])
+    ctrl = fb.ftdsc_controller(fb.StrictFeedbackModel(order=1), K=0.1, gamma=0.0)
+    loop = fb.closed_loop(fb.plant(model), ctrl, fb.constant_reference(0.0))
+    with pytest.raises(fb.SimulationError, match=r"diverged at t = 0\.5\d* s"):
+        fb.simulate(loop, 5.0, [2.0], method="RK4", max_step=1e-3)
