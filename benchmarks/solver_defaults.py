@@ -26,7 +26,7 @@ def main():
     )
     print("|---|---|---|---|---|---|---|---|")
     for tau in (0.01, 0.005):
-        ex = paper.example_41(tau)
+        ex = paper.example_41("ftdsc", tau)
         ref = fb.tracking_metrics(
             ex.simulate(method="LSODA", rtol=1e-10, atol=1e-10, max_nfev=10**7)
         )["max_error"]
