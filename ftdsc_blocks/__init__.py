@@ -5,7 +5,9 @@ High-Order Uncertain Nonlinear Systems", Asian Journal of Control 17(1), 2015.
 """
 
 from . import paper
+from .backstepping import BacksteppingLaw, backstepping_controller, derive_backstepping
 from .dsc import dsc_controller, dsc_law
+from .explosion import FAMILIES, explosion_of_terms, plot_explosion, surface_law_size
 from .filters import FirstOrderFilter, first_order_filter
 from .ftdsc import ftdsc_controller, ftdsc_law, gamma_from_bound
 from .fts import EQ50_BETA, fts_controller, fts_exponents
@@ -30,18 +32,24 @@ CONTROLLERS = {
     "ftdsc": ftdsc_controller,
     "dsc": dsc_controller,
     "fts": fts_controller,
+    "backstepping": backstepping_controller,
 }
 
 __all__ = [
+    "BacksteppingLaw",
     "CONTROLLERS",
     "EQ50_BETA",
+    "FAMILIES",
     "DEFAULTS",
     "FirstOrderFilter",
     "SimulationError",
     "StrictFeedbackModel",
     "StrictFeedbackPlant",
+    "backstepping_controller",
     "closed_loop",
+    "derive_backstepping",
     "dsc_controller",
+    "explosion_of_terms",
     "dsc_law",
     "constant_reference",
     "first_order_filter",
@@ -55,6 +63,7 @@ __all__ = [
     "law_signal_names",
     "paper",
     "plot_comparison",
+    "plot_explosion",
     "plot_signals",
     "plant",
     "reference_signal_names",
@@ -62,6 +71,7 @@ __all__ = [
     "sig",
     "signal",
     "simulate",
+    "surface_law_size",
     "sine_reference",
     "tracking_metrics",
 ]

@@ -18,7 +18,16 @@ def main(argv: list[str] | None = None) -> int:
     rep.add_argument("--out", type=Path, default=Path("results"), help="output folder")
     rep.add_argument("--horizon41", type=float, default=5.0, help="Example 4.1 horizon (s)")
     rep.add_argument("--horizon42", type=float, default=15.0, help="Example 4.2 horizon (s)")
+    exp = sub.add_parser(
+        "explosion", help="measure backstepping's explosion of terms against DSC/FTDSC"
+    )
+    exp.add_argument("--out", type=Path, default=Path("results"), help="output folder")
+    exp.add_argument("--max-order", type=int, default=7, help="largest order n derived")
     args = parser.parse_args(argv)
+    if args.command == "explosion":
+        if args.max_order < 1:
+            parser.error("--max-order must be a positive integer")
+        return _explosion(args.out, args.max_order)
     for name in ("horizon41", "horizon42"):
         if getattr(args, name) <= 0:
             parser.error(f"--{name} must be positive")
@@ -34,6 +43,43 @@ def main(argv: list[str] | None = None) -> int:
         f"wrote {len(result['figures'])} figures and 2 tables to {args.out}/ "
         f"in {result['wall_time']:.1f} s"
     )
+    return 0
+
+
+EXPLOSION_COLUMNS = [
+    ("family", "plant family"),
+    ("n", "n"),
+    ("ops_raw", "backstepping u, ops"),
+    ("ops_cse", "u after CSE, ops"),
+    ("derive_s", "derivation time (s)"),
+    ("dsc_step_ops", "one DSC step, ops"),
+    ("ftdsc_step_ops", "one FTDSC step, ops"),
+]
+
+
+def _explosion(out: Path, max_order: int) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .explosion import explosion_of_terms, plot_explosion
+    from .reproduce import write_tables
+
+    out.mkdir(parents=True, exist_ok=True)
+    rows = explosion_of_terms(max_order)
+    for row in rows:
+        row["run"] = f"{row['family']}, n={row['n']}"
+        print(
+            f"{row['family']:>24} n={row['n']}: {row['ops_raw']} ops "
+            f"({row['ops_cse']} after CSE), derived in {row['derive_s']:.3f} s"
+        )
+    write_tables(rows, out, "explosion", EXPLOSION_COLUMNS[2:], first="plant, order")
+    ax = plot_explosion(rows)
+    ax.figure.tight_layout()
+    ax.figure.savefig(out / "explosion.png", dpi=120)
+    plt.close("all")
+    print(f"wrote explosion.md, explosion.csv and explosion.png to {out}/")
     return 0
 
 

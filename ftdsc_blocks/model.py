@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable, Sequence
 
 import control as ct
@@ -24,8 +25,12 @@ class StrictFeedbackModel:
         x_n' = u       + f_n^0(x1..xn) + Δf_n(x1..xn)
 
     with ``|Δf_i| <= ρ_i``. Each term is a callable of the 1-D array
-    ``(x1, ..., xi)`` returning a float, or ``None`` for zero. The plant
-    block simulates ``f^0 + Δf``; the controllers use only ``f^0`` and ``ρ``.
+    ``(x1, ..., xi)`` returning a float, a sympy expression of symbols
+    named ``x1``..``xi``, or ``None`` for zero. The plant block simulates
+    ``f^0 + Δf``; the controllers use only ``f^0`` and ``ρ``. Sympy terms
+    serve both the numeric blocks (compiled once with ``sympy.lambdify``) and
+    symbolic derivations (`backstepping_controller`); they are kept in
+    ``.symbolic``.
 
     Parameters
     ----------
@@ -56,6 +61,15 @@ class StrictFeedbackModel:
     3
     >>> fb.StrictFeedbackModel(order=2).order
     2
+
+    The same model written symbolically:
+
+    >>> import sympy as sp
+    >>> x1 = sp.Symbol("x1")
+    >>> sym = fb.StrictFeedbackModel(uncertainty=[x1**2 * sp.sin(x1), None, None],
+    ...                              bounds=[x1**2, None, None])
+    >>> sym.symbolic["bounds"][0], float(sym.bounds[0](np.array([3.0])))
+    (x1**2, 9.0)
     """
 
     def __init__(
@@ -91,11 +105,11 @@ class StrictFeedbackModel:
         if n < 1:
             raise ValueError("the model needs at least one state (order n >= 1)")
         self.order = n
+        self.symbolic = {}
         for name in _TERM_SYMBOLS:
-            terms = given.get(name, [None] * n)
-            for i, term in enumerate(terms, start=1):
-                _check_term(name, i, term)
-            setattr(self, name, tuple(terms))
+            terms = [_check_term(name, i, t) for i, t in enumerate(given.get(name, [None] * n), 1)]
+            setattr(self, name, tuple(numeric for numeric, _ in terms))
+            self.symbolic[name] = tuple(expr for _, expr in terms)
 
     def __repr__(self) -> str:
         def show(terms):
@@ -107,16 +121,55 @@ class StrictFeedbackModel:
         )
 
 
-def _check_term(name: str, i: int, term) -> None:
-    """Check one model term: None, or a callable finite at the origin."""
+def _check_term(name: str, i: int, term):
+    """Check one model term; return ``(numeric callable or None, sympy expression or None)``."""
     label = f"{name}[{i - 1}] ({_TERM_SYMBOLS[name].format(i=i)})"
     if term is None:
-        return
-    if not callable(term):
+        return None, None
+    expr = _as_sympy(label, i, term)
+    if expr is not None:
+        term = _lambdify_term(expr, i)
+    elif not callable(term):
         raise TypeError(
-            f"{label} must be a callable of the array (x1..x{i}) or None, got {type(term).__name__}"
+            f"{label} must be a callable of the array (x1..x{i}), a sympy expression "
+            f"of x1..x{i}, or None; got {type(term).__name__}"
         )
     _finite_at(label, term, np.zeros(i), "at the origin")
+    return term, expr
+
+
+def _as_sympy(label: str, i: int, term):
+    """``term`` as a sympy expression of symbols named x1..xi, or None if it is not sympy.
+
+    sympy is imported only by code that uses it: a term can be a sympy
+    object only if sympy is loaded already.
+    """
+    sympy = sys.modules.get("sympy")
+    if sympy is None or not isinstance(term, sympy.Basic):
+        return None
+    if not isinstance(term, sympy.Expr):
+        raise TypeError(f"{label} must be a sympy expression, got {type(term).__name__}")
+    allowed = {f"x{k}" for k in range(1, i + 1)}
+    extra = sorted(s.name for s in term.free_symbols if s.name not in allowed)
+    if extra:
+        raise ValueError(
+            f"{label} may depend on x1..x{i} only (strict-feedback form); it has {extra}"
+        )
+    # the same symbols everywhere, whatever assumptions the user's symbols carry
+    return term.subs({s: sympy.Symbol(s.name) for s in term.free_symbols})
+
+
+def _lambdify_term(expr, i: int):
+    """A numeric term ``f(x)`` of the array (x1..xi) from a sympy expression."""
+    import sympy
+
+    fun = sympy.lambdify(sympy.symbols(f"x1:{i + 1}"), expr, modules=["math", "numpy"])
+
+    def term(x):
+        return fun(*x)
+
+    term.__name__ = str(expr)
+    return term
 
 
 class StrictFeedbackPlant(ct.NonlinearIOSystem):

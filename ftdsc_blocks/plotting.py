@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
-import matplotlib.pyplot as plt
-
 from .metrics import signal
 
 #: Axis labels in the paper's notation for the usual signals.
@@ -42,6 +40,8 @@ def plot_signals(resp, names: Sequence[str], ax=None, *, title: str | None = Non
     >>> [t.get_text() for t in ax.get_legend().get_texts()]
     ['$s_{1}$', '$s_{2}$']
     """
+    import matplotlib.pyplot as plt
+
     ax = ax or plt.figure().add_subplot()
     for name in names:
         ax.plot(resp.time, signal(resp, name), label=_label(name), **kw)
@@ -64,6 +64,8 @@ def plot_comparison(
     **kw,
 ):
     """Plot one output of several responses (``{legend: response}``) together."""
+    import matplotlib.pyplot as plt
+
     ax = ax or plt.figure().add_subplot()
     for legend, resp in responses.items():
         ax.plot(resp.time, signal(resp, name), label=legend, **kw)

@@ -76,3 +76,11 @@ def test_module_entry_point_rejects_bad_horizon(tmp_path):
         text=True,
     )
     assert proc.returncode == 2 and "--horizon41 must be positive" in proc.stderr
+
+
+def test_explosion_command_writes_table_and_plot(tmp_path):
+    assert cli.main(["explosion", "--out", str(tmp_path), "--max-order", "2"]) == 0
+    table = (tmp_path / "explosion.md").read_text()
+    assert "chain of integrators, n=2" in table and "f1^0 = x1^2 sin x1, n=1" in table
+    assert (tmp_path / "explosion.png").stat().st_size > 0
+    assert len((tmp_path / "explosion.csv").read_text().splitlines()) == 5

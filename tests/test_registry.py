@@ -10,6 +10,7 @@ BUILD = {
     "ftdsc": lambda model: {"K": 2.0, "gamma": 1.0, "alpha": 0.7, "tau": 0.01},
     "dsc": lambda model: {"K": 2.0, "tau": 0.01},
     "fts": lambda model: {"beta": [1.0] * model.order},
+    "backstepping": lambda model: {"c": [1.0] * model.order},
 }
 
 

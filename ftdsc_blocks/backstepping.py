@@ -1,0 +1,187 @@
+"""Classical backstepping, derived symbolically: what dynamic surface control avoids.
+
+For the nominal strict-feedback system, with z_1 = x1 - x1d:
+
+    α_1 = -f_1^0 - c_1 z_1 + x1d'
+    z_i = x_i - α_{i-1},   α_i = -f_i^0 - c_i z_i - z_{i-1} + dα_{i-1}/dt
+    u   = α_n
+
+where dα_{i-1}/dt is the exact time derivative along the nominal dynamics
+and the reference's derivatives:
+
+    dα/dt = Σ_k ∂α/∂x_k (x_{k+1} + f_k^0) + Σ_j ∂α/∂x1d^(j) x1d^(j+1)
+
+so u needs x1d up to its n-th derivative, and its expression grows fast
+with n: the "explosion of terms". With V = Σ z_i²/2 the loop has
+z' = -diag(c) z plus a skew-symmetric coupling, so z -> 0 exponentially for
+the nominal plant.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import control as ct
+
+from ._checks import _per_step, _positive
+from ._values import _floats, _takes_lists
+from .model import StrictFeedbackModel
+from .references import reference_signal_names
+
+
+@dataclass
+class BacksteppingLaw:
+    """The derived virtual controls of a backstepping design, as sympy expressions.
+
+    ``alpha[i-1]`` is α_i and ``z[i-1]`` is z_i, in the symbols ``x``
+    (x1..xn), ``r`` (x1d and its derivatives up to the n-th, named as the
+    reference signals) and ``c`` (c1..cn). ``u`` is α_n.
+    """
+
+    order: int
+    x: tuple
+    r: tuple
+    c: tuple
+    alpha: list
+    z: list
+
+    @property
+    def u(self):
+        return self.alpha[-1]
+
+    def count_ops(self, cse: bool = False) -> int:
+        """Operation count of u (sympy ``count_ops``), raw or after CSE.
+
+        With ``cse=True``: the count of the replacements and the reduced
+        expression of ``sympy.cse``, what a compiled evaluation computes.
+        """
+        import sympy
+
+        if not cse:
+            return int(sympy.count_ops(self.u))
+        replacements, reduced = sympy.cse(self.u)
+        return int(sum(sympy.count_ops(e) for _, e in replacements) + sympy.count_ops(reduced[0]))
+
+    def __str__(self) -> str:
+        lines = [f"z1 = {self.z[0]}"]
+        for i, a in enumerate(self.alpha, start=1):
+            if i > 1:
+                lines.append(f"z{i} = x{i} - alpha{i - 1}")
+            lines.append(f"alpha{i} = {a}")
+        lines.append(f"u = alpha{self.order}")
+        return "\n".join(lines)
+
+
+def derive_backstepping(model: StrictFeedbackModel) -> BacksteppingLaw:
+    """Derive α_1..α_n of classical backstepping for the nominal model with sympy.
+
+    Raises
+    ------
+    TypeError
+        If a nominal term is a Python callable rather than a sympy
+        expression (sympy cannot differentiate it).
+    ValueError
+        If sympy leaves a derivative unevaluated (an undefined function).
+
+    Examples
+    --------
+    >>> import ftdsc_blocks as fb
+    >>> law = fb.derive_backstepping(fb.StrictFeedbackModel(order=2))
+    >>> print(law)
+    z1 = x1 - x1d
+    alpha1 = -c1*(x1 - x1d) + x1d_dot
+    z2 = x2 - alpha1
+    alpha2 = c1*x1d_dot - c1*x2 - c2*(c1*(x1 - x1d) - x1d_dot + x2) - x1 + x1d + x1d_ddot
+    u = alpha2
+    """
+    import sympy
+
+    if not isinstance(model, StrictFeedbackModel):
+        raise TypeError(f"model must be a StrictFeedbackModel, got {type(model).__name__}")
+    n = model.order
+    f = []
+    for i, (numeric, expr) in enumerate(zip(model.nominal, model.symbolic["nominal"]), 1):
+        if numeric is not None and expr is None:
+            raise TypeError(
+                f"nominal[{i - 1}] (f{i}^0) is a Python callable, which sympy cannot "
+                "differentiate; describe it as a sympy expression of x1..x{i}"
+            )
+        f.append(sympy.Integer(0) if expr is None else expr)
+    x = sympy.symbols(f"x1:{n + 1}")
+    r = sympy.symbols(reference_signal_names(n))
+    c = sympy.symbols(f"c1:{n + 1}")
+    alpha, z = [], []
+    for i in range(n):
+        if i == 0:
+            zi = x[0] - r[0]
+            ai = -f[0] - c[0] * zi + r[1]
+        else:
+            prev = alpha[i - 1]
+            rate = sum(sympy.diff(prev, x[k]) * (x[k + 1] + f[k]) for k in range(i))
+            rate += sum(sympy.diff(prev, r[j]) * r[j + 1] for j in range(i + 1))
+            if rate.has(sympy.Derivative):
+                raise ValueError(
+                    f"sympy cannot differentiate alpha{i} (it leaves {rate.atoms(sympy.Derivative)}"
+                    "); the nominal terms must be explicit functions of x1..xn"
+                )
+            zi = x[i] - prev
+            ai = -f[i] - c[i] * zi - z[i - 1] + rate
+        z.append(zi)
+        alpha.append(ai)
+    return BacksteppingLaw(n, x, tuple(r), c, alpha, z)
+
+
+def backstepping_controller(
+    model: StrictFeedbackModel, c: Sequence[float] | float, *, name: str = "backstepping"
+) -> ct.NonlinearIOSystem:
+    """Classical backstepping as a block, derived with sympy and compiled once.
+
+    Parameters
+    ----------
+    model : StrictFeedbackModel
+        Nominal terms f_i^0 as sympy expressions (or None).
+    c : sequence of n floats, or float
+        Gains c_1..c_n > 0 (parameters ``c1``..``cn``).
+    name : str, optional
+        Block name (default ``"backstepping"``).
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Inputs ``x1..xn`` and the reference up to its n-th derivative
+        (``x1d``, ``x1d_dot``, ..., see `reference_signal_names`); outputs
+        ``u`` and ``z1..zn``. The derived law is ``.law``.
+
+    Examples
+    --------
+    >>> import ftdsc_blocks as fb
+    >>> ctrl = fb.backstepping_controller(fb.StrictFeedbackModel(order=2), c=[1.0, 2.0])
+    >>> ctrl.input_labels, ctrl.output_labels
+    (['x1', 'x2', 'x1d', 'x1d_dot', 'x1d_ddot'], ['u', 'z1', 'z2'])
+    >>> ctrl.output(0.0, [], [1.0, 0.0, 0.0, 0.0, 0.0]).tolist()  # u = -(1 + c1 c2) x1
+    [-3.0, 1.0, 1.0]
+    """
+    import sympy
+
+    law = derive_backstepping(model)
+    n = law.order
+    cs = _per_step("c", c, n, 1, _positive)
+    keys = [f"c{i}" for i in range(1, n + 1)]
+    fun = sympy.lambdify(
+        (*law.x, *law.r, *law.c), [law.u, *law.z], modules=["math", "numpy"], cse=True
+    )
+
+    def outfcn(t, x, u, params):
+        return [float(v) for v in fun(*_floats(u), *[params[k] for k in keys])]
+
+    block = ct.nlsys(
+        None,
+        outfcn,
+        inputs=[f"x{i}" for i in range(1, n + 1)] + reference_signal_names(n),
+        outputs=["u"] + [f"z{i}" for i in range(1, n + 1)],
+        params=dict(zip(keys, cs)),
+        name=name,
+    )
+    block.law = law
+    return _takes_lists(block)
