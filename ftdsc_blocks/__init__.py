@@ -4,7 +4,14 @@ Liu, Wang and Zhang, "Robust Finite-Time Stability Control of a Class of
 High-Order Uncertain Nonlinear Systems", Asian Journal of Control 17(1), 2015.
 """
 
-from . import paper
+from . import analysis, paper
+from .analysis import (
+    filter_condition,
+    lemma1_settling_time,
+    measured_surface_settling,
+    surface_energy,
+    surface_settling_bound,
+)
 from .backstepping import BacksteppingLaw, backstepping_controller, derive_backstepping
 from .dsc import dsc_controller, dsc_law
 from .explosion import FAMILIES, explosion_of_terms, plot_explosion, surface_law_size
@@ -14,7 +21,7 @@ from .fts import EQ50_BETA, fts_controller, fts_exponents
 from .loop import closed_loop, initial_state
 from .metrics import settling_time, signal, tracking_metrics
 from .model import StrictFeedbackModel, StrictFeedbackPlant, plant
-from .plotting import plot_comparison, plot_signals
+from .plotting import plot_comparison, plot_robustness_map, plot_signals, plot_sweep
 from .powers import sig
 from .references import (
     constant_reference,
@@ -24,6 +31,7 @@ from .references import (
 )
 from .simulation import DEFAULTS, SimulationError, simulate
 from .surface import law_signal_names
+from .sweep import grid, monte_carlo, random_uncertainty, sweep
 
 __version__ = "0.1.0"
 
@@ -36,6 +44,18 @@ CONTROLLERS = {
 }
 
 __all__ = [
+    "plot_sweep",
+    "plot_robustness_map",
+    "sweep",
+    "random_uncertainty",
+    "monte_carlo",
+    "grid",
+    "surface_settling_bound",
+    "surface_energy",
+    "measured_surface_settling",
+    "lemma1_settling_time",
+    "filter_condition",
+    "analysis",
     "BacksteppingLaw",
     "CONTROLLERS",
     "EQ50_BETA",

@@ -56,7 +56,13 @@ def example_41_model() -> StrictFeedbackModel:
     )
 
 
-def example_41(controller: str = "ftdsc", tau: float = 0.01, *, horizon: float = 5.0) -> Example:
+def example_41(
+    controller: str = "ftdsc",
+    tau: float = 0.01,
+    *,
+    horizon: float = 5.0,
+    model: StrictFeedbackModel | None = None,
+) -> Example:
     """Example 4.1: tracking x1d = sin(2πt) from x(0) = (0.2, 0.2, 0.2), 5 s.
 
     Parameters
@@ -67,6 +73,9 @@ def example_41(controller: str = "ftdsc", tau: float = 0.01, *, horizon: float =
         τ2 = τ3 (0.01 in Figs 1-2, 0.005 in Figs 3-4).
     horizon : float
         Simulated time (the paper's 5 s by default).
+    model : StrictFeedbackModel, optional
+        Another plant of order 3 (e.g. from `random_uncertainty`); default
+        `example_41_model`.
 
     **Decisions:** the paper gives γ1 and γ2 only; γ3 = 5 (= γ2). Filters
     start on their inputs (eq. 15, 19).
@@ -76,7 +85,7 @@ def example_41(controller: str = "ftdsc", tau: float = 0.01, *, horizon: float =
     >>> ex.horizon, ex.x0[:3].tolist(), ex.loop.params["K3"]
     (5.0, [0.2, 0.2, 0.2], 60.0)
     """
-    model = example_41_model()
+    model = example_41_model() if model is None else model
     if controller == "ftdsc":
         ctrl = ftdsc_controller(model, K=[20, 30, 30], gamma=[5, 5, 5], alpha=0.7, tau=tau)
     elif controller == "dsc":

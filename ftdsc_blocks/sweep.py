@@ -1,0 +1,203 @@
+"""Parameter sweeps and Monte Carlo runs, serial or on any executor.
+
+A sweep is a list of runs, each a dict. Its keys are
+
+- parameters of the loop's blocks (``"K2"``, ``"tau3"``, ``"alpha"``,
+  ``"uncertainty_scale"``, ...), passed to `simulate` as ``params``;
+- ``"x0"``: the plant's initial state (the filters start on their inputs);
+- anything else (``"seed"``, ``"controller"``, ...), which only the
+  ``example`` factory reads, when it is a callable.
+
+Each run is simulated on its own copy of the loop: python-control keeps a
+block's current parameters on the block object during a simulation, so
+runs in threads must never share one.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import sys
+from collections.abc import Callable, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from .loop import initial_state
+from .metrics import tracking_metrics
+from .model import StrictFeedbackModel
+from .simulation import SimulationError
+
+
+def grid(**axes: Sequence) -> list[dict]:
+    """All combinations of the given values, as a list of runs.
+
+    >>> runs = grid(tau2=[0.01, 0.005], K1=[10, 20])
+    >>> len(runs), runs[1]
+    (4, {'tau2': 0.01, 'K1': 20})
+    """
+    names = list(axes)
+    return [dict(zip(names, values)) for values in itertools.product(*axes.values())]
+
+
+def monte_carlo(n_runs: int, seed: int = 0, **fixed) -> list[dict]:
+    """``n_runs`` runs with independent integer seeds drawn from ``seed``.
+
+    >>> [r["seed"] for r in monte_carlo(3, seed=1)] == [r["seed"] for r in monte_carlo(3, seed=1)]
+    True
+    """
+    if isinstance(n_runs, bool) or not isinstance(n_runs, int) or n_runs < 1:
+        raise ValueError(f"n_runs must be a positive integer, got {n_runs!r}")
+    children = np.random.SeedSequence(seed).spawn(n_runs)
+    return [fixed | {"seed": int(c.generate_state(1)[0])} for c in children]
+
+
+def random_uncertainty(
+    model: StrictFeedbackModel, seed: int, *, modes: int = 3, scale: float = 1.0
+) -> StrictFeedbackModel:
+    """The model with each Δf_i replaced by a random admissible one.
+
+    The family: ``Δf_i(x) = scale ρ_i(x) θ_i(x)`` with
+    ``θ_i(x) = Σ_k a_k sin(w_k · x + φ_k)``, ``Σ |a_k| = 1``, random
+    frequencies ``w_k ~ N(0, I)`` and phases; so ``|Δf_i| <= scale ρ_i`` (admissible
+    for ``scale <= 1``), smooth, and reproducible from ``seed``. Steps with
+    no bound (ρ_i = None) get no uncertainty.
+
+    >>> import numpy as np, ftdsc_blocks as fb
+    >>> m = random_uncertainty(fb.paper.example_41_model(), seed=3)
+    >>> x = np.array([1.5])
+    >>> bool(abs(m.uncertainty[0](x)) <= m.bounds[0](x))
+    True
+    """
+    if not isinstance(model, StrictFeedbackModel):
+        raise TypeError(f"model must be a StrictFeedbackModel, got {type(model).__name__}")
+    rng = np.random.default_rng(seed)
+    terms = []
+    for i, rho in enumerate(model.bounds, start=1):
+        if rho is None:
+            terms.append(None)
+            continue
+        a = rng.uniform(-1, 1, modes)
+        a /= np.abs(a).sum()
+        w = rng.normal(size=(modes, i))
+        phi = rng.uniform(0, 2 * np.pi, modes)
+        terms.append(_Uncertainty(rho, a * scale, w, phi))
+    return StrictFeedbackModel(
+        nominal=[_nominal(model, i) for i in range(model.order)],
+        uncertainty=terms,
+        bounds=list(model.bounds),
+    )
+
+
+def _nominal(model, i):
+    expr = model.symbolic["nominal"][i]
+    return expr if expr is not None else model.nominal[i]
+
+
+class _Uncertainty:
+    """ρ(x) Σ a_k sin(w_k · x + φ_k): a picklable random admissible term."""
+
+    def __init__(self, rho, a, w, phi):
+        self.rho, self.a, self.w, self.phi = rho, a, w, phi
+
+    def __call__(self, x):
+        return float(self.rho(x) * (self.a @ np.sin(self.w @ x + self.phi)))
+
+
+def _run(example, run: Mapping, metrics, simulate_kwargs) -> dict:
+    """One run on its own copy of the loop; errors become a row, not an exception."""
+    ex = example(run) if callable(example) else copy.deepcopy(example)
+    params = {k: v for k, v in run.items() if k in ex.loop.params}
+    row = {k: (tuple(v) if isinstance(v, (list, np.ndarray)) else v) for k, v in run.items()}
+    try:
+        if "x0" in run or params:  # filters start on their inputs under this run's params
+            plant = run["x0"] if "x0" in run else _plant_state(ex)
+            ex.x0 = initial_state(ex.loop, plant=plant, params=params)
+        resp = ex.simulate(params=params, **simulate_kwargs)
+        row |= metrics(resp)
+        row["error"] = ""
+    except SimulationError as err:
+        row |= {"error": str(err), "failed_at": err.t}
+    return row
+
+
+def _plant_state(ex):
+    """The plant part of an example's initial state (its first states)."""
+    from .loop import _leaf_blocks
+    from .model import StrictFeedbackPlant
+
+    for block, off, _ in _leaf_blocks(ex.loop, 0.0, ex.x0, np.zeros(ex.loop.ninputs)):
+        if isinstance(block, StrictFeedbackPlant):
+            return ex.x0[off : off + block.nstates]
+    raise ValueError("the example's loop has no plant block")
+
+
+def _run_pickled(blob: bytes) -> dict:
+    import cloudpickle
+
+    return _run(*cloudpickle.loads(blob))
+
+
+def _interactive() -> bool:
+    return "ipykernel" in sys.modules or sys.stderr.isatty()
+
+
+def sweep(
+    example,
+    runs: Iterable[Mapping],
+    *,
+    metrics: Callable = tracking_metrics,
+    executor=None,
+    progress: bool | None = None,
+    **simulate_kwargs,
+):
+    """Simulate every run and return one table of metrics, a row per run.
+
+    Parameters
+    ----------
+    example : paper.Example or callable
+        The loop to run (copied for each run), or ``example(run) -> Example``
+        for runs that change the loop itself (a random uncertainty, another
+        controller).
+    runs : iterable of dict
+        See the module docstring; `grid` and `monte_carlo` make them.
+    metrics : callable, optional
+        ``metrics(response) -> dict``; default `tracking_metrics`.
+    executor : concurrent.futures.Executor or distributed.Client, optional
+        Where to run: serially in this process by default; a thread or
+        process pool; or a Dask client. Runs are shipped with cloudpickle,
+        so closures and lambdas work on process pools too.
+    progress : bool, optional
+        A tqdm progress bar; default on in Jupyter or a terminal only.
+    **simulate_kwargs
+        Passed to `simulate` (``method``, ``atol``, ...).
+
+    Returns
+    -------
+    pandas.DataFrame
+        The run's keys, then the metrics, then ``error`` ("" or the
+        `SimulationError` message) and, for failed runs, ``failed_at``.
+        The same runs give the same table on every executor.
+
+    Examples
+    --------
+    >>> import ftdsc_blocks as fb
+    >>> ex = fb.paper.example_42("ftdsc", horizon=2.0)
+    >>> table = fb.sweep(ex, fb.grid(K1=[1.0, 2.0], x0=[(1.0, 0.0)]))
+    >>> table[["K1", "x0", "iae"]].round(3).values.tolist()
+    [[1.0, (1.0, 0.0), 0.458], [2.0, (1.0, 0.0), 0.3]]
+    """
+    import pandas as pd
+    from tqdm.auto import tqdm
+
+    runs = [dict(r) for r in runs]
+    args = [(example, run, metrics, simulate_kwargs) for run in runs]
+    if executor is None:
+        pending = (_run(*a) for a in args)
+    else:
+        import cloudpickle
+
+        futures = [executor.submit(_run_pickled, cloudpickle.dumps(a)) for a in args]
+        pending = (f.result() for f in futures)
+    show = _interactive() if progress is None else progress
+    rows = list(tqdm(pending, total=len(runs), disable=not show, desc="sweep"))
+    return pd.DataFrame(rows)

@@ -1,0 +1,113 @@
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from functools import partial
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import ftdsc_blocks as fb
+
+TIMING = ["wall_time"]
+SHORT = partial(fb.tracking_metrics, transient=0.3)  # for runs shorter than 1 s
+
+
+def short_41(run):
+    """Example 4.1 for 0.5 s with a random admissible uncertainty drawn from the run's seed."""
+    model = fb.random_uncertainty(fb.paper.example_41_model(), run["seed"])
+    return fb.paper.example_41("ftdsc", run.get("tau", 0.01), horizon=0.5, model=model)
+
+
+def test_sweep_rows_equal_direct_simulations():
+    ex = fb.paper.example_41("ftdsc", horizon=0.6)
+    runs = fb.grid(tau2=[0.01, 0.005], K1=[15.0, 25.0])
+    table = fb.sweep(ex, runs, metrics=SHORT, progress=False)
+    assert list(table.columns[:2]) == ["tau2", "K1"] and len(table) == 4
+    for run, (_, row) in zip(runs, table.iterrows()):
+        x0 = fb.initial_state(ex.loop, plant=[0.2, 0.2, 0.2], params=run)
+        resp = fb.simulate(ex.loop, ex.timepts, x0, params=run)
+        direct = SHORT(resp)
+        assert row["iae"] == pytest.approx(direct["iae"], rel=1e-12)
+        assert row["peak_u"] == pytest.approx(direct["peak_u"], rel=1e-12)
+    # the shared example was not changed by the runs
+    assert ex.loop.params["tau2"] == 0.01
+
+
+def test_sweep_over_initial_states_and_failures_become_rows():
+    ex = fb.paper.example_42("fts", horizon=1.0)
+    runs = fb.grid(x0=[(5.0, 0.0), (0.0, 0.0)])
+    table = fb.sweep(ex, runs, metrics=SHORT, max_nfev=50)
+    assert list(table["x0"]) == [(5.0, 0.0), (0.0, 0.0)]
+    crawled, resting = table.iloc[0], table.iloc[1]
+    assert "max_nfev" in crawled["error"] and 0 < crawled["failed_at"] < 1.0
+    assert np.isnan(crawled["iae"])
+    assert resting["error"] == "" and resting["iae"] == 0.0
+
+
+def test_random_uncertainty_is_admissible_and_reproducible():
+    base = fb.paper.example_41_model()
+    a, b = fb.random_uncertainty(base, 7), fb.random_uncertainty(base, 7)
+    c = fb.random_uncertainty(base, 8)
+    xs = np.random.default_rng(0).normal(scale=3, size=(200, 1))
+    da = np.array([a.uncertainty[0](x) for x in xs])
+    assert np.all(np.abs(da) <= np.array([base.bounds[0](x) for x in xs]) + 1e-12)
+    assert np.array_equal(da, [b.uncertainty[0](x) for x in xs])
+    assert not np.array_equal(da, [c.uncertainty[0](x) for x in xs])
+    assert a.uncertainty[1] is None and a.uncertainty[2] is None
+    assert np.ptp(da) > 0.5  # not degenerate
+
+
+def monte_carlo_table(executor=None):
+    runs = fb.monte_carlo(4, seed=11, tau=0.01)
+    return fb.sweep(short_41, runs, metrics=SHORT, executor=executor, progress=False)
+
+
+@pytest.fixture(scope="module")
+def serial_table():
+    return monte_carlo_table()
+
+
+def assert_same_table(a, b):
+    pd.testing.assert_frame_equal(a.drop(columns=TIMING), b.drop(columns=TIMING))
+
+
+def test_monte_carlo_seeds_give_different_runs(serial_table):
+    assert serial_table["seed"].nunique() == 4
+    assert serial_table["max_error"].nunique() == 4
+    assert (serial_table["error"] == "").all()
+
+
+def test_threads_give_the_serial_table(serial_table):
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        assert_same_table(monte_carlo_table(pool), serial_table)
+
+
+def test_processes_give_the_serial_table(serial_table):
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        assert_same_table(monte_carlo_table(pool), serial_table)
+
+
+def test_dask_cluster_gives_the_serial_table(serial_table):
+    distributed = pytest.importorskip("distributed")
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        assert_same_table(monte_carlo_table(client), serial_table)
+
+
+def test_sweep_plots(serial_table):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    table = fb.sweep(
+        fb.paper.example_41("ftdsc", horizon=0.4),
+        fb.grid(tau2=[0.01, 0.005], alpha=[0.6, 0.8]),
+        metrics=SHORT,
+        progress=False,
+    )
+    ax = fb.plot_sweep(table, "tau2", "max_error", by="alpha")
+    assert len(ax.get_lines()) == 2
+    ax = fb.plot_robustness_map(table, "tau2", "alpha", "peak_u")
+    assert ax.get_xlabel() == r"$\tau_{2}$"
