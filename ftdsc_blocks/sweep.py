@@ -137,6 +137,16 @@ def _run_pickled(blob: bytes) -> dict:
     return _run(*cloudpickle.loads(blob))
 
 
+def _progress_bar():
+    """tqdm's notebook widget where ipywidgets is installed, its text bar otherwise."""
+    try:
+        import ipywidgets  # noqa: F401
+        from tqdm.auto import tqdm
+    except ImportError:
+        from tqdm.std import tqdm
+    return tqdm
+
+
 def _interactive() -> bool:
     return "ipykernel" in sys.modules or sys.stderr.isatty()
 
@@ -187,7 +197,8 @@ def sweep(
     [[1.0, (1.0, 0.0), 0.458], [2.0, (1.0, 0.0), 0.3]]
     """
     import pandas as pd
-    from tqdm.auto import tqdm
+
+    tqdm = _progress_bar()
 
     runs = [dict(r) for r in runs]
     args = [(example, run, metrics, simulate_kwargs) for run in runs]
