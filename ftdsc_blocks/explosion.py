@@ -117,27 +117,12 @@ def plot_explosion(rows: list[dict], ax=None):
         sub = [r for r in rows if r["family"] == family]
         ns = [r["n"] for r in sub]
         color = f"C{k}"
-        ax.semilogy(
-            ns,
-            [r["ops_raw"] for r in sub],
-            "o-",
-            color=color,
-            label=f"backstepping u, raw ({family})",
-        )
-        ax.semilogy(
-            ns,
-            [r["ops_cse"] for r in sub],
-            "s--",
-            color=color,
-            label=f"backstepping u, after CSE ({family})",
-        )
-        ax.semilogy(
-            ns,
-            [r["ftdsc_step_ops"] for r in sub],
-            ":",
-            color=color,
-            label=f"one FTDSC step ({family})",
-        )
+        for key, style, what in (
+            ("ops_raw", "o-", "backstepping u, raw"),
+            ("ops_cse", "s--", "backstepping u, after CSE"),
+            ("ftdsc_step_ops", ":", "one FTDSC step"),
+        ):
+            ax.semilogy(ns, [r[key] for r in sub], style, color=color, label=f"{what} ({family})")
     ax.set_xlabel("order $n$")
     ax.set_ylabel("operation count (sympy count_ops)")
     ax.set_title("Explosion of terms: backstepping vs a DSC/FTDSC step")

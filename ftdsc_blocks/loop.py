@@ -172,11 +172,7 @@ def initial_state(
     Examples
     --------
     >>> import ftdsc_blocks as fb
-    >>> model = fb.StrictFeedbackModel(order=2)
-    >>> loop = fb.closed_loop(
-    ...     fb.plant(model),
-    ...     fb.ftdsc_controller(model, K=[1, 10], gamma=[1, 50], alpha=0.8, tau=0.01),
-    ...     fb.constant_reference(0.0))
+    >>> loop = fb.paper.example_42("ftdsc").loop      # K1 = gamma1 = 1
     >>> loop.state_labels
     ['plant_x1', 'plant_x2', 'ftdsc_filter2_x2d']
     >>> fb.initial_state(loop, plant=[1.0, 0.0]).tolist()  # x2d = -K1 - gamma1

@@ -202,11 +202,7 @@ def simulate(
     Examples
     --------
     >>> import ftdsc_blocks as fb
-    >>> model = fb.StrictFeedbackModel(order=2)
-    >>> loop = fb.closed_loop(
-    ...     fb.plant(model),
-    ...     fb.ftdsc_controller(model, K=[1, 10], gamma=[1, 50], alpha=0.8, tau=0.01),
-    ...     fb.constant_reference(0.0))
+    >>> loop = fb.paper.example_42("ftdsc").loop      # FTDSC on the double integrator
     >>> resp = fb.simulate(loop, 15.0, fb.initial_state(loop, plant=[5.0, 0.0]))
     >>> bool(abs(resp.outputs[0, -1]) < 1e-3)      # x1 regulated to the origin
     True
