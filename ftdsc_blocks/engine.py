@@ -88,7 +88,14 @@ def _flatten(sys):
 
 
 def _has_feedthrough(sys, rng) -> bool:
-    """Whether a leaf's outputs may depend on its inputs directly."""
+    """Whether a leaf's outputs may depend on its inputs directly.
+
+    Known for this library's blocks and for state-space blocks (D != 0). A
+    stateful block of another origin is probed: its output is evaluated at
+    three random states, each with two random inputs; if it never changes,
+    the block is taken to read its state only. A wrong "no" would show as a
+    difference to python-control's own evaluation, which the tests compare.
+    """
     if isinstance(sys, StrictFeedbackPlant):
         return False
     if isinstance(sys, ct.StateSpace):
@@ -121,7 +128,6 @@ class CompiledDiagram:
             raise NotCompilable("only continuous-time diagrams are compiled")
         blocks, A, B, C, D = _flatten(sys)
         self.sys = sys
-        self.ninputs = sys.ninputs
         leaves, x0, y0, u0 = [], 0, 0, 0
         for block in blocks:
             leaves.append(
@@ -137,9 +143,7 @@ class CompiledDiagram:
             raise NotCompilable("state count of the leaves does not match the diagram")
         self.leaves = leaves
         self.order, feeds = _evaluation_order(leaves, A, np.random.default_rng(0))
-        self._bind, self._own, self.source = _generate(
-            leaves, self.order, feeds, A, B, C, D, sys.nstates
-        )
+        self._bind, self._own, self.source = _generate(leaves, self.order, feeds, A, B, C, D)
 
     def bind(self):
         """``(rhs, out)`` with every block's current parameters bound in.
@@ -159,7 +163,7 @@ class CompiledDiagram:
         return self.bind()[1](t, x, u)
 
 
-def _generate(leaves, order, feeds, A, B, C, D, nstates):
+def _generate(leaves, order, feeds, A, B, C, D):
     """Source of the flat functions, compiled once with the leaves bound as constants.
 
     Values pass between blocks as Python lists of floats (see
