@@ -18,7 +18,8 @@ Times are the best of ``--repeat`` runs (stock: one run). "fb integration"
 is the integration alone (``resp.solve_time``), comparable to ``flat``; "fb"
 includes evaluating every output at every report time, comparable to
 ``flat with signals``. The accuracy columns are the largest state
-difference of ``fb`` against ``stock`` and against ``flat``.
+difference of ``fb`` against ``stock`` and against ``flat``, relative to
+that state's range.
 """
 
 import argparse
@@ -54,6 +55,18 @@ def cases():
     yield ("Ex 4.2 FTS", ex.loop, ex.x0, ex.timepts, rk45, *flat_models.ex42_fts_flat())
     ex = paper.example_42("ftdsc")
     yield ("Ex 4.2 FTDSC", ex.loop, ex.x0, ex.timepts, lsoda, *flat_models.ex42_ftdsc_flat())
+    loop = flat_models.mixed_loop(paper.example_41_model())
+    x0 = fb.initial_state(loop, plant=[0.2, 0.2, 0.2], states={"dist_x[0]": 1.0})
+    ex = paper.example_41("ftdsc")
+    yield (
+        "mixed: FTDSC + user nlsys + ss + summing junction",
+        loop,
+        x0,
+        ex.timepts,
+        lsoda,
+        flat_models.mixed_flat,
+        lambda t, z: flat_models.ex41_flat(0.01)[1](t, z[:5]),
+    )
     loop, rhs, _, signals = flat_models.fourth_order()
     x0 = fb.initial_state(loop, plant=[1.0, -0.5, 0.3, 0.0])
     yield "4th order, nominal terms", loop, x0, np.linspace(0, 3, 1501), lsoda, rhs, signals
@@ -67,6 +80,11 @@ def best(fun, repeat):
         result = fun()
         times.append(time.perf_counter() - start)
     return min(times), result
+
+
+def _relative(a, b):
+    """Largest difference, relative to each state's range."""
+    return (np.abs(a - b).max(axis=1) / np.abs(b).max(axis=1).clip(1e-300)).max()
 
 
 def run_case(loop, x0, t, opts, rhs, signals, repeat):
@@ -100,8 +118,8 @@ def run_case(loop, x0, t, opts, rhs, signals, repeat):
         "fb_solve": r_fb.solve_time,
         "flat": t_flat,
         "flat_signals": t_flat_sig,
-        "d_stock": np.abs(r_fb.states - r_stock.states).max(),
-        "d_flat": np.abs(r_fb.states - r_flat.y).max(),
+        "d_stock": _relative(r_fb.states, r_stock.states),
+        "d_flat": _relative(r_fb.states, r_flat.y),
     }
 
 
@@ -111,8 +129,8 @@ def main(argv=None):
     args = parser.parse_args(argv)
     print(
         "| case | RHS evaluations (fb / flat) | stock (s) | fb (s) | flat (s) | stock / flat "
-        "| fb integration / flat | fb / flat with signals | max abs(fb - stock) "
-        "| max abs(fb - flat) |"
+        "| fb integration / flat | fb / flat with signals | state difference fb - stock "
+        "| state difference fb - flat |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|")
     for name, loop, x0, t, opts, rhs, signals in cases():

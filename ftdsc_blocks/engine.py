@@ -175,7 +175,9 @@ def _generate(leaves, order, feeds, A, B, C, D):
     for k, leaf in enumerate(leaves):
         for m in range(leaf.sys.noutputs):
             owner[leaf.ys.start + m] = (k, m)
-    lists = [_is_list_block(leaf.sys) for leaf in leaves]
+    own = [_is_list_block(leaf.sys) for leaf in leaves]
+    small_lti = [_is_small_lti(leaf.sys) for leaf in leaves]
+    lists = [a or b for a, b in zip(own, small_lti)]  # blocks that take and give lists
 
     def inputs(k, leaf):
         if leaf.sys.ninputs == 0:
@@ -209,14 +211,16 @@ def _generate(leaves, order, feeds, A, B, C, D):
         else:  # its outputs do not read its inputs, which may not be computed yet
             env[f"z{k}"] = [0.0] * sys.ninputs if lists[k] else np.zeros(sys.ninputs)
             u_k = f"z{k}"
-        if isinstance(sys, ct.StateSpace):
+        if small_lti[k]:
+            call = _linear(sys.C, sys.D if feeds[k] else None, leaf.xs.start, u_k)
+        elif isinstance(sys, ct.StateSpace):
             env[f"c{k}"] = np.asarray(sys.C, float)
             call = f"c{k} @ {state(k, leaf)}"
             if feeds[k]:
                 env[f"d{k}"] = np.asarray(sys.D, float)
                 call += f" + d{k} @ {u_k}"
             call = f"({call}).tolist()"
-        elif lists[k]:
+        elif own[k]:
             env[f"o{k}"] = sys.outfcn
             call = f"o{k}(t, {state(k, leaf)}, {u_k}, p{k})"
         else:
@@ -232,18 +236,20 @@ def _generate(leaves, order, feeds, A, B, C, D):
         if not sys.nstates:
             continue
         u_k = f"u{k}" if feeds[k] else inputs(k, leaf)  # computed above if it feeds through
-        if isinstance(sys, ct.StateSpace):
+        if small_lti[k]:
+            derivs.append(_linear(sys.A, sys.B, leaf.xs.start, u_k))
+        elif isinstance(sys, ct.StateSpace):
             env[f"a{k}"], env[f"b{k}"] = np.asarray(sys.A, float), np.asarray(sys.B, float)
             derivs.append(f"(a{k} @ {state(k, leaf)} + b{k} @ {u_k}).tolist()")
-        elif lists[k]:
+        elif own[k]:
             env[f"f{k}"] = sys.updfcn
             derivs.append(f"f{k}(t, {state(k, leaf)}, {u_k}, p{k})")
         else:
             derivs.append(f"s{k}._rhs(t, {state(k, leaf)}, {u_k}).tolist()")
     dx = "np.array(" + " + ".join(derivs) + ")" if derivs else "E"
 
-    own = [leaf for k, leaf in enumerate(leaves) if lists[k]]
-    args = ", ".join(f"p{leaves.index(leaf)}" for leaf in own)
+    own_leaves = [leaf for k, leaf in enumerate(leaves) if own[k]]
+    args = ", ".join(f"p{leaves.index(leaf)}" for leaf in own_leaves)
     lines = [
         "def rhs(t, x, u):",
         *head,
@@ -259,7 +265,31 @@ def _generate(leaves, order, feeds, A, B, C, D):
     source = f"def bind({args}):\n" + "\n".join("    " + line for line in lines)
     namespace = dict(env)
     exec(compile(source, "<compiled diagram>", "exec"), namespace)  # noqa: S102
-    return namespace["bind"], own, source
+    return namespace["bind"], own_leaves, source
+
+
+_SMALL = 8  # state-space blocks up to this size become arithmetic on floats
+
+
+def _is_small_lti(sys) -> bool:
+    return isinstance(sys, ct.StateSpace) and max(sys.nstates, sys.ninputs, sys.noutputs) <= _SMALL
+
+
+def _linear(M, N, x0: int, u: str) -> str:
+    """Source of the list ``M @ x[x0:] + N @ u`` with the nonzero coefficients written out."""
+    M = np.atleast_2d(np.asarray(M, dtype=float))
+    N = None if N is None else np.atleast_2d(np.asarray(N, dtype=float))
+
+    def term(coef, var):
+        return var if coef == 1.0 else f"{float(coef)!r} * {var}"
+
+    rows = []
+    for i in range(M.shape[0]):
+        terms = [term(M[i, j], f"xl[{x0 + j}]") for j in range(M.shape[1]) if M[i, j]]
+        if N is not None:
+            terms += [term(N[i, j], f"{u}[{j}]") for j in range(N.shape[1]) if N[i, j]]
+        rows.append(" + ".join(terms) or "0.0")
+    return "[" + ", ".join(rows) + "]"
 
 
 def _evaluation_order(leaves, A, rng):

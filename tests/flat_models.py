@@ -5,6 +5,7 @@ for `scipy.integrate.solve_ivp`: the reference the tests check the blocks
 against, and the baseline the benchmarks time them against.
 """
 
+import control as ct
 import numpy as np
 
 import ftdsc_blocks as fb
@@ -174,3 +175,43 @@ def fourth_order():
         return z
 
     return loop, rhs, z0, parts
+
+
+def mixed_loop(model):
+    """Library blocks with a user's stateful nlsys, an LTI actuator and a summing junction."""
+    plant = fb.plant(model)
+    plant.update_names(inputs=["up"])
+    ctrl = fb.ftdsc_controller(model, K=[20, 30, 30], gamma=5, tau=0.01)
+    actuator = ct.ss(
+        [[-50.0]], [[50.0]], [[1.0]], [[0.0]], inputs=["u"], outputs=["ua"], name="act"
+    )
+    junction = ct.summing_junction(inputs=["ua", "d"], output="up", name="sum")
+    disturbance = ct.nlsys(
+        lambda t, x, u, p: np.array([x[1], -(p["w"] ** 2) * x[0]]),
+        lambda t, x, u, p: np.array([0.1 * x[0]]),
+        states=2,
+        inputs=0,
+        outputs=["d"],
+        params={"w": 3.0},
+        name="dist",
+    )
+    return ct.interconnect(
+        [plant, ctrl, fb.sine_reference(), actuator, junction, disturbance],
+        inplist=[],
+        outlist=["plant.x1", "ftdsc.u", "sum.up"],
+        outputs=["x1", "u", "up"],
+        check_unused=False,
+    )
+
+
+def mixed_flat(t, z):
+    """`mixed_loop` written out: Example 4.1's FTDSC loop, an actuator lag
+    xa' = 50 (u - xa), and a disturbance d = 0.1 q1 from q'' = -9 q added to
+    the plant's input. States (x1, x2, x3, x2d, x3d, xa, q1, q2)."""
+    x1, x2, x3, x2d, x3d, xa, q1, q2 = z
+    _, _, x2d_dot, x3d_dot, u, _ = _EX41_VIRTUAL(t, z[:5])
+    up = xa + 0.1 * q1
+    return [x2 + x1**2 * np.sin(x1), x3, up, x2d_dot, x3d_dot, 50.0 * (u - xa), q2, -9.0 * q1]
+
+
+_EX41_VIRTUAL = ex41_flat(0.01)[1]

@@ -3,6 +3,7 @@
 import control as ct
 import numpy as np
 import pytest
+from flat_models import mixed_flat, mixed_loop
 
 import ftdsc_blocks as fb
 from ftdsc_blocks.engine import NotCompilable, compile_diagram
@@ -22,33 +23,6 @@ def assert_same_functions(loop, rng, n=20, scale=1.0):
         )
 
 
-def mixed_loop(model):
-    """Library blocks with a user's stateful nlsys, an LTI actuator and a summing junction."""
-    plant = fb.plant(model)
-    plant.update_names(inputs=["up"])
-    ctrl = fb.ftdsc_controller(model, K=[20, 30, 30], gamma=5, tau=0.01)
-    actuator = ct.ss(
-        [[-50.0]], [[50.0]], [[1.0]], [[0.0]], inputs=["u"], outputs=["ua"], name="act"
-    )
-    junction = ct.summing_junction(inputs=["ua", "d"], output="up", name="sum")
-    disturbance = ct.nlsys(
-        lambda t, x, u, p: np.array([x[1], -(p["w"] ** 2) * x[0]]),
-        lambda t, x, u, p: np.array([0.1 * x[0]]),
-        states=2,
-        inputs=0,
-        outputs=["d"],
-        params={"w": 3.0},
-        name="dist",
-    )
-    return ct.interconnect(
-        [plant, ctrl, fb.sine_reference(), actuator, junction, disturbance],
-        inplist=[],
-        outlist=["plant.x1", "ftdsc.u", "sum.up"],
-        outputs=["x1", "u", "up"],
-        check_unused=False,
-    )
-
-
 def test_library_loops_compile_to_the_same_functions(ex41_model):
     rng = np.random.default_rng(0)
     for ex in [
@@ -66,6 +40,16 @@ def test_mixed_diagram_compiles_to_the_same_functions(ex41_model):
     # the summing junction (feedthrough) is evaluated after what it reads
     assert names.index("sum") > max(names.index("act"), names.index("dist"))
     assert_same_functions(loop, np.random.default_rng(1))
+
+
+def test_mixed_diagram_matches_its_flat_rhs(ex41_model):
+    loop = mixed_loop(ex41_model)
+    rng = np.random.default_rng(4)
+    for _ in range(10):
+        t, z = rng.uniform(0, 3), rng.normal(size=loop.nstates)
+        np.testing.assert_allclose(
+            compile_diagram(loop).rhs(t, z, []), mixed_flat(t, z), rtol=1e-12
+        )
 
 
 def test_mixed_diagram_simulates_like_input_output_response(ex41_model):

@@ -58,3 +58,24 @@ def test_fts_errors():
         fb.fts_controller(fb.StrictFeedbackModel(nominal=[None, lambda x: x[0]]))
     with pytest.raises(TypeError, match="positive order n"):
         fb.fts_controller(0)
+
+
+def test_fts_loop_matches_flat_rhs():
+    from flat_models import ex42_fts_flat
+    from scipy.integrate import solve_ivp
+
+    # 1 s: before the state nears the origin, where tight tolerances crawl (SPEC 7)
+    ex = fb.paper.example_42("fts", x0=(2.0, -1.0), horizon=1.0)
+    rhs, control = ex42_fts_flat()
+    rng = np.random.default_rng(6)
+    for _ in range(20):
+        z = rng.normal(scale=2.0, size=2)
+        np.testing.assert_allclose(ex.loop._rhs(0.0, z, []), rhs(0.0, z), rtol=1e-12, atol=1e-12)
+    opts = {"method": "RK45", "rtol": 1e-8, "atol": 1e-8}
+    resp = fb.simulate(ex.loop, ex.timepts, ex.x0, **opts)
+    ref = solve_ivp(rhs, (0, 1.0), [2.0, -1.0], t_eval=resp.time, **opts)
+    assert np.abs(resp.states - ref.y).max() < 1e-6
+    # u itself chatters once the state slides on x2^(5/3) = -0.15 x1 (the 1/5 power is
+    # not Lipschitz there either), so it is compared along the loop's own trajectory
+    u_flat = [control(t, z) for t, z in zip(resp.time, resp.states.T)]
+    np.testing.assert_allclose(fb.signal(resp, "u"), u_flat, rtol=1e-9, atol=1e-12)
