@@ -34,16 +34,19 @@ def _engine(loop, engine: str):
     """A loop's compiled diagram (cached) or None for python-control's own evaluation."""
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
-    if engine != "python-control":
+    if engine == "python-control":
+        return None
+    if loop not in _COMPILED:
         try:
-            compiled = _COMPILED.get(loop)
-            if compiled is None:
-                compiled = _COMPILED[loop] = compile_diagram(loop)
-            return compiled
-        except NotCompilable:
-            if engine == "compiled":
-                raise
-    return None
+            _COMPILED[loop] = compile_diagram(loop)
+        except NotCompilable as err:
+            _COMPILED[loop] = err  # remembered, so it is not tried again
+    compiled = _COMPILED[loop]
+    if isinstance(compiled, NotCompilable):
+        if engine == "compiled":
+            raise compiled
+        return None
+    return compiled
 
 
 class SimulationError(RuntimeError):
@@ -166,7 +169,7 @@ def simulate(
         unused), for loops whose adaptive cost runs away near a
         non-Lipschitz point. Defaults: ``LSODA`` with
         ``rtol = atol = 1e-6``. The laws are not Lipschitz at s_i = 0 and the
-        filters make the loop mildly stiff (1/τ of several hundred): LSODA
+        filters make the loop mildly stiff (1/τ = 100 to 200 in the paper): LSODA
         switches to a stiff method where needed, and an absolute tolerance
         far below the size of the boundary-layer errors only buys
         evaluations near the origin (see the README's measurements).
