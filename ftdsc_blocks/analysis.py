@@ -32,7 +32,7 @@ def lemma1_settling_time(V0: float, c: float, a: float) -> float:
 
 def surface_energy(resp, n: int) -> np.ndarray:
     """V_s(t) = ½ Σ s_i(t)² from a response's outputs ``s1..sn``."""
-    return 0.5 * sum(signal(resp, f"s{i}") ** 2 for i in range(1, n + 1))
+    return 0.5 * np.sum([signal(resp, f"s{i}") ** 2 for i in range(1, n + 1)], axis=0)
 
 
 def surface_settling_bound(
@@ -117,10 +117,8 @@ def filter_condition(tau: Sequence[float] | float, eta: float, omega: float = 1.
     """
     eta = _nonnegative("eta", eta)
     omega = _positive("omega", omega)
-    if np.ndim(tau) == 0:
-        taus = _per_step("tau", tau, (n or 2) - 1, 2, _positive)
-    else:
-        taus = _per_step("tau", tau, len(tau), 2, _positive)
+    count = (n or 2) - 1 if np.ndim(tau) == 0 else np.size(tau)
+    taus = _per_step("tau", tau, count, 2, _positive)
     margin = eta**2 / (2 * omega) + 0.5
     l_value = min(1 / t - margin for t in taus)
     return {"l": l_value, "holds": l_value > 0, "tau_max": 1 / margin}

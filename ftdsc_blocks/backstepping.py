@@ -111,7 +111,8 @@ def derive_backstepping(model: StrictFeedbackModel) -> BacksteppingLaw:
     x = sympy.symbols(f"x1:{n + 1}")
     r = sympy.symbols(reference_signal_names(n))
     c = sympy.symbols(f"c1:{n + 1}")
-    alpha, z = [], []
+    alpha: list = []
+    z: list = []
     for i in range(n):
         if i == 0:
             zi = x[0] - r[0]

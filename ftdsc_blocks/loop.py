@@ -98,10 +98,11 @@ def closed_loop(
     error = (
         f"{plant.name}.x1" if reference is None else [f"{plant.name}.x1", f"-{reference.name}.x1d"]
     )
+    ref_outputs = [] if reference is None else [f"{reference.name}.{s}" for s in ref_signals]
     outlist = (
         [f"{plant.name}.{s}" for s in states]
         + [f"{controller.name}.u", error]
-        + [f"{reference.name}.{s}" for s in ref_signals]
+        + ref_outputs
         + [f"{controller.name}.{s}" for s in internal]
     )
     outputs = states + ["u", "e"] + ref_signals + internal

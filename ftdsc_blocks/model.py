@@ -72,6 +72,12 @@ class StrictFeedbackModel:
     (x1**2, 9.0)
     """
 
+    order: int
+    nominal: tuple[Term | None, ...]
+    uncertainty: tuple[Term | None, ...]
+    bounds: tuple[Term | None, ...]
+    symbolic: dict[str, tuple]
+
     def __init__(
         self,
         nominal: Sequence[Term | None] | None = None,
@@ -108,7 +114,7 @@ class StrictFeedbackModel:
         self.symbolic = {}
         for name in _TERM_SYMBOLS:
             terms = [_check_term(name, i, t) for i, t in enumerate(given.get(name, [None] * n), 1)]
-            setattr(self, name, tuple(numeric for numeric, _ in terms))
+            setattr(self, name, tuple(numeric for numeric, _ in terms))  # nominal, ...
             self.symbolic[name] = tuple(expr for _, expr in terms)
 
     def __repr__(self) -> str:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
+import control as ct
+
 from .metrics import signal
 
 #: Axis labels in the paper's notation for the usual signals.
@@ -59,7 +61,7 @@ def plot_signals(resp, names: Sequence[str], ax=None, *, title: str | None = Non
 
 
 def plot_comparison(
-    responses: Mapping[str, object],
+    responses: Mapping[str, ct.TimeResponseData],
     name: str,
     ax=None,
     *,

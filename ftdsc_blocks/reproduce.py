@@ -32,7 +32,7 @@ CLAIM_COLUMNS = [("measured", "measured"), ("verdict", "borne out?")]
 
 def run_all(horizon41: float = 5.0, horizon42: float = 15.0) -> dict:
     """Simulate every run of Section IV; ``{(example, controller, tau): response}``."""
-    runs = {}
+    runs: dict[tuple[str, str, float | None], object] = {}
     for tau in (0.01, 0.005):
         for ctrl in paper.EXAMPLES["4.1"]:
             runs["4.1", ctrl, tau] = paper.example_41(ctrl, tau, horizon=horizon41).simulate()

@@ -14,15 +14,18 @@ from scipy.optimize import OptimizeResult
 
 from .engine import NotCompilable, compile_diagram
 
+_METHOD, _RTOL, _ATOL, _MAX_STEP = "LSODA", 1e-6, 1e-6, float("inf")
+_MAX_NFEV, _MAX_STATE, _N_POINTS = 200_000, 1e8, 2001
+
 #: Solver settings used by `simulate` unless overridden (see its docstring).
 DEFAULTS = {
-    "method": "LSODA",
-    "rtol": 1e-6,
-    "atol": 1e-6,
-    "max_step": np.inf,
-    "max_nfev": 200_000,
-    "max_state": 1e8,
-    "n_points": 2001,
+    "method": _METHOD,
+    "rtol": _RTOL,
+    "atol": _ATOL,
+    "max_step": _MAX_STEP,
+    "max_nfev": _MAX_NFEV,
+    "max_state": _MAX_STATE,
+    "n_points": _N_POINTS,
 }
 
 
@@ -138,13 +141,13 @@ def simulate(
     x0,
     params: Mapping[str, float] | None = None,
     *,
-    method: str = DEFAULTS["method"],
-    rtol: float = DEFAULTS["rtol"],
-    atol: float = DEFAULTS["atol"],
-    max_step: float = DEFAULTS["max_step"],
+    method: str = _METHOD,
+    rtol: float = _RTOL,
+    atol: float = _ATOL,
+    max_step: float = _MAX_STEP,
     t_eval=None,
-    max_nfev: int = DEFAULTS["max_nfev"],
-    max_state: float = DEFAULTS["max_state"],
+    max_nfev: int = _MAX_NFEV,
+    max_state: float = _MAX_STATE,
     engine: str = "auto",
 ) -> ct.TimeResponseData:
     """Simulate a closed loop (no external inputs) from ``x0``.
@@ -223,7 +226,7 @@ def simulate(
         if np.ndim(T) == 0:
             if not float(T) > 0:
                 raise ValueError(f"T (horizon) must be positive, got {T}")
-            t_eval = np.linspace(0.0, float(T), DEFAULTS["n_points"])
+            t_eval = np.linspace(0.0, float(T), _N_POINTS)
         else:
             t_eval = np.asarray(T, dtype=float)
     t_eval = np.asarray(t_eval, dtype=float)

@@ -71,7 +71,7 @@ def random_uncertainty(
     if not isinstance(model, StrictFeedbackModel):
         raise TypeError(f"model must be a StrictFeedbackModel, got {type(model).__name__}")
     rng = np.random.default_rng(seed)
-    terms = []
+    terms: list[_Uncertainty | None] = []
     for i, rho in enumerate(model.bounds, start=1):
         if rho is None:
             terms.append(None)
