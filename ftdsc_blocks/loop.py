@@ -109,6 +109,23 @@ def closed_loop(
     return ct.interconnect(syslist, inplist=[], outlist=outlist, outputs=outputs, name=name)
 
 
+def _leaves(sys: ct.InputOutputSystem, offset: int = 0):
+    """Every leaf block of a (nested) diagram with its state offset, without evaluating it."""
+    if isinstance(sys, ct.InterconnectedSystem):
+        for k, sub in enumerate(sys.syslist):
+            yield from _leaves(sub, offset + sys.state_offset[k])
+    else:
+        yield sys, offset
+
+
+def _plant_block(loop: ct.InputOutputSystem) -> tuple[StrictFeedbackPlant, int]:
+    """The one `plant` block of a loop and the offset of its states."""
+    plants = [(b, off) for b, off in _leaves(loop) if isinstance(b, StrictFeedbackPlant)]
+    if len(plants) != 1:
+        raise ValueError(f"the loop must contain exactly one plant block, found {len(plants)}")
+    return plants[0]
+
+
 def _leaf_blocks(
     sys: ct.InputOutputSystem, t: float, x: np.ndarray, u: np.ndarray, offset: int = 0
 ) -> Iterator[tuple[ct.InputOutputSystem, int, np.ndarray]]:
@@ -187,16 +204,7 @@ def initial_state(
     loop._update_params(dict(params or {}))
 
     if plant is not None:
-        plants = [
-            (block, off)
-            for block, off, _ in _leaf_blocks(loop, t0, x, u)
-            if isinstance(block, StrictFeedbackPlant)
-        ]
-        if len(plants) != 1:
-            raise ValueError(
-                f"plant= needs exactly one plant block in the loop, found {len(plants)}"
-            )
-        block, off = plants[0]
+        block, off = _plant_block(loop)
         values = np.asarray(plant, dtype=float).reshape(-1)
         if values.size != block.nstates:
             raise ValueError(
@@ -216,7 +224,7 @@ def initial_state(
         x[matches[0]] = value
         fixed.add(matches[0])
 
-    n_filters = sum(isinstance(b, FirstOrderFilter) for b, _, _ in _leaf_blocks(loop, t0, x, u))
+    n_filters = sum(isinstance(b, FirstOrderFilter) for b, _ in _leaves(loop))
     for _ in range(n_filters + 1):
         before = x.copy()
         for block, off, block_u in _leaf_blocks(loop, t0, x, u):

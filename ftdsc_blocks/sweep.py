@@ -22,7 +22,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from .loop import initial_state
+from .loop import _plant_block, initial_state
 from .metrics import tracking_metrics
 from .model import StrictFeedbackModel
 from .simulation import SimulationError
@@ -121,14 +121,9 @@ def _run(example, run: Mapping, metrics, simulate_kwargs) -> dict:
 
 
 def _plant_state(ex):
-    """The plant part of an example's initial state (its first states)."""
-    from .loop import _leaf_blocks
-    from .model import StrictFeedbackPlant
-
-    for block, off, _ in _leaf_blocks(ex.loop, 0.0, ex.x0, np.zeros(ex.loop.ninputs)):
-        if isinstance(block, StrictFeedbackPlant):
-            return ex.x0[off : off + block.nstates]
-    raise ValueError("the example's loop has no plant block")
+    """The plant part of an example's initial state."""
+    block, off = _plant_block(ex.loop)
+    return ex.x0[off : off + block.nstates]
 
 
 def _run_pickled(blob: bytes) -> dict:
