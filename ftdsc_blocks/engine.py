@@ -127,7 +127,6 @@ class CompiledDiagram:
         if not ct.isctime(sys):
             raise NotCompilable("only continuous-time diagrams are compiled")
         blocks, A, B, C, D = _flatten(sys)
-        self.sys = sys
         leaves, x0, y0, u0 = [], 0, 0, 0
         for block in blocks:
             leaves.append(

@@ -118,3 +118,19 @@ def test_unknown_engine_is_an_error(chain2):
     loop = fb.paper.example_42("ftdsc").loop
     with pytest.raises(ValueError, match="engine must be one of"):
         fb.simulate(loop, 1.0, np.zeros(3), engine="fast")
+
+
+def test_compiled_diagrams_do_not_keep_their_loops_alive():
+    """The cache is keyed weakly by loop; a cached value must not refer back to its key."""
+    import gc
+
+    from ftdsc_blocks import simulation
+
+    gc.collect()
+    before = len(simulation._COMPILED)
+    for _ in range(3):
+        ex = fb.paper.example_42("ftdsc", horizon=0.1)
+        ex.simulate()
+    del ex
+    gc.collect()
+    assert len(simulation._COMPILED) == before
