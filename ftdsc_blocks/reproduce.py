@@ -72,8 +72,7 @@ def claims_rows(runs: dict, rows: list[dict]) -> list[dict]:
                 f, d = pair(tau, key)
                 parts.append(f"tau={tau:g} {label[key]}: FTDSC {f:.4g} vs DSC {d:.4g}")
                 wins.append(f < d)
-        verdict = "yes" if all(wins) else ("no" if not any(wins) else "partly")
-        return {"run": claim, "measured": "; ".join(parts), "verdict": verdict}
+        return {"run": claim, "measured": "; ".join(parts), "verdict": _verdict(wins)}
 
     labels = {
         "settling_time": f"time into |e| <= {ERROR_BAND:g} (s)",
@@ -107,10 +106,15 @@ def claims_rows(runs: dict, rows: list[dict]) -> list[dict]:
         {
             "run": "Ex 4.2: FTDSC and FTS both stabilise the double integrator",
             "measured": "; ".join(parts),
-            "verdict": "yes" if all(ok) else ("no" if not any(ok) else "partly"),
+            "verdict": _verdict(ok),
         }
     )
     return out
+
+
+def _verdict(holds: list[bool]) -> str:
+    """ "yes" if a claim holds in every comparison, "no" if in none, else "partly"."""
+    return "yes" if all(holds) else ("no" if not any(holds) else "partly")
 
 
 def write_tables(rows: list[dict], out: Path, stem: str, columns, first: str = "run") -> None:

@@ -228,7 +228,7 @@ def simulate(
                 raise ValueError(f"T (horizon) must be positive, got {T}")
             t_eval = np.linspace(0.0, float(T), _N_POINTS)
         else:
-            t_eval = np.asarray(T, dtype=float)
+            t_eval = T
     t_eval = np.asarray(t_eval, dtype=float)
     if t_eval.ndim != 1 or t_eval.size < 2 or np.any(np.diff(t_eval) <= 0):
         raise ValueError("T or t_eval must be increasing times (at least two)")
