@@ -13,10 +13,23 @@ def law_at(ctrl, x, r, c):
     return ctrl.output(0.0, [], np.r_[x, r], params=params)[0]
 
 
-def test_linear_plant_matches_hand_derivation():
-    a = -0.7
-    model = fb.StrictFeedbackModel(nominal=[a * x1, None])
-    ctrl = fb.backstepping_controller(model, c=[2.0, 3.0])
+@pytest.mark.parametrize(
+    "f1_sym, f1, df1, rel",
+    [
+        (-0.7 * x1, lambda p: -0.7 * p, lambda p: -0.7, 1e-12),  # a linear plant
+        (
+            x1**2 * sp.sin(x1),
+            lambda p: p**2 * np.sin(p),
+            lambda p: 2 * p * np.sin(p) + p**2 * np.cos(p),
+            1e-11,
+        ),
+    ],
+    ids=["linear", "x1^2 sin x1"],
+)
+def test_second_order_law_matches_hand_derivation(f1_sym, f1, df1, rel):
+    """n = 2 by hand: z1 = x1 - r0, alpha1 = -f1 - c1 z1 + r1, z2 = x2 - alpha1,
+    u = -c2 z2 - z1 + (-f1' - c1)(x2 + f1) + c1 r1 + r2."""
+    ctrl = fb.backstepping_controller(fb.StrictFeedbackModel(nominal=[f1_sym, None]), c=1.0)
     rng = np.random.default_rng(0)
     for _ in range(20):
         (p1, p2), (r0, r1, r2), (c1, c2) = (
@@ -25,31 +38,11 @@ def test_linear_plant_matches_hand_derivation():
             rng.uniform(1, 5, 2),
         )
         z1 = p1 - r0
-        alpha1 = -a * p1 - c1 * z1 + r1
+        alpha1 = -f1(p1) - c1 * z1 + r1
         z2 = p2 - alpha1
-        alpha1_dot = (-a - c1) * (p2 + a * p1) + c1 * r1 + r2
+        alpha1_dot = (-df1(p1) - c1) * (p2 + f1(p1)) + c1 * r1 + r2
         u = -c2 * z2 - z1 + alpha1_dot
-        assert law_at(ctrl, [p1, p2], [r0, r1, r2], [c1, c2]) == pytest.approx(u, rel=1e-12)
-
-
-def test_nonlinear_second_order_matches_hand_derivation():
-    model = fb.StrictFeedbackModel(nominal=[x1**2 * sp.sin(x1), None])
-    ctrl = fb.backstepping_controller(model, c=[1.0, 1.0])
-    rng = np.random.default_rng(1)
-    for _ in range(20):
-        (p1, p2), (r0, r1, r2), (c1, c2) = (
-            rng.normal(size=2),
-            rng.normal(size=3),
-            rng.uniform(1, 5, 2),
-        )
-        f1 = p1**2 * np.sin(p1)
-        df1 = 2 * p1 * np.sin(p1) + p1**2 * np.cos(p1)
-        z1 = p1 - r0
-        alpha1 = -f1 - c1 * z1 + r1
-        z2 = p2 - alpha1
-        alpha1_dot = (-df1 - c1) * (p2 + f1) + c1 * r1 + r2
-        u = -c2 * z2 - z1 + alpha1_dot
-        assert law_at(ctrl, [p1, p2], [r0, r1, r2], [c1, c2]) == pytest.approx(u, rel=1e-11)
+        assert law_at(ctrl, [p1, p2], [r0, r1, r2], [c1, c2]) == pytest.approx(u, rel=rel)
 
 
 def test_error_dynamics_of_a_chain_are_the_textbook_ones():
