@@ -7,9 +7,9 @@ Five plants from the backstepping literature, each cast in the form of
 
 Every function returns a `Benchmark`: the model (sympy terms, so the loop
 pickles and its controllers export to C), the physical parameters, what
-each x_i is, and a preset (reference, gains for FTDSC and DSC, initial
-state, horizon, actuator limits) whose `Benchmark.example` builds the
-closed loop through `CONTROLLERS`:
+each x_i is, and a preset (reference, gains for FTDSC, DSC, command-filtered
+backstepping and backstepping, initial state, horizon, actuator limits) whose
+`Benchmark.example` builds the closed loop through `CONTROLLERS`:
 
 >>> import ftdsc_blocks as fb
 >>> sorted(fb.plants.PLANTS)
@@ -19,13 +19,19 @@ closed loop through `CONTROLLERS`:
 >>> bool(fb.tracking_metrics(resp, transient=bench.transient)["max_error"] < 1e-2)
 True
 
+`compare` runs every plant under every registry controller that tracks a
+reference (a newly registered one too), with the filters swapped if asked,
+in one `sweep`: a table with a row per run, a failed run a row with its error.
+
 The preset gains were chosen by simulation, for each controller on its
 own, to track the preset reference with the physical limits in the loop
 (a few trials each; FTDSC's on a small grid, since its fractional powers
-interact with the ship's rate limit). No equal tuning effort was attempted:
-the table of ``benchmarks/plants.py`` measures the presets, it does not rank
-the designs. With other physical parameters than the defaults the presets
-may need other gains.
+interact with the ship's rate limit; command-filtered backstepping's and
+backstepping's on a grid of a few dozen gains for the ship, a few trials
+elsewhere). No equal tuning effort was attempted: the table of
+``benchmarks/plants.py`` measures the presets, it does not rank the designs.
+With other physical parameters than the defaults the presets may need other
+gains.
 """
 
 from __future__ import annotations
@@ -45,8 +51,11 @@ from .references import sine_reference
 from .registry import CONTROLLERS
 
 __all__ = [
+    "FILTER_KEYWORDS",
     "PLANTS",
+    "TRACKING_BOUND",
     "Benchmark",
+    "compare",
     "dc_motor",
     "flexible_joint",
     "inverted_pendulum",
@@ -80,8 +89,8 @@ class Benchmark:
     reference : mapping
         Keywords of `sine_reference` for the preset x1d(t).
     gains : mapping
-        Preset gains by controller name (``"ftdsc"``, ``"dsc"``): keywords
-        of the factory in `CONTROLLERS`.
+        Preset gains by controller name (``"ftdsc"``, ``"dsc"``, ``"cfb"``,
+        ``"backstepping"``): keywords of the factory in `CONTROLLERS`.
     x0 : tuple of float
         Initial plant state x1..xn.
     horizon : float
@@ -190,13 +199,14 @@ class Benchmark:
         Parameters
         ----------
         controller : str
-            A name in `CONTROLLERS` that tracks a reference (``"ftdsc"``,
-            ``"dsc"``, ``"backstepping"``, ...). The presets have gains for
-            ``"ftdsc"`` and ``"dsc"``; any other runs with its default gains
-            (which need not suit the plant).
+            A name in `CONTROLLERS` that tracks a reference. The presets have
+            gains for ``"ftdsc"``, ``"dsc"``, ``"cfb"`` and ``"backstepping"``
+            (``Benchmark.gains``); any other needs ``gains``.
         gains : mapping, optional
             Gains over the preset ones (keywords of the controller's
-            factory).
+            factory, ``filter=`` included for the controllers that take it).
+            For a controller without a preset on this plant, ``gains={}``
+            runs its factory's defaults, which need not suit the plant.
         limits : bool, optional
             Put the physical input limits (`Benchmark.actuators`) between
             controller and plant (default True); the loop then also outputs
@@ -213,8 +223,9 @@ class Benchmark:
         Raises
         ------
         ValueError
-            For a name that is not in `CONTROLLERS`, or a regulator (which
-            reads no reference).
+            For a name that is not in `CONTROLLERS`, a regulator (which
+            reads no reference), or a controller without a preset on this
+            plant and no ``gains``.
 
         Examples
         --------
@@ -231,14 +242,29 @@ class Benchmark:
                 f"got {controller!r}"
             )
         spec = CONTROLLERS[controller]
+        self._reference_order(spec, controller)
+        if controller not in self.gains and gains is None:
+            raise ValueError(
+                f"the {self.name} preset has no gains for {controller!r} (it has "
+                f"{', '.join(map(repr, self.gains))}); pass gains=... (gains={{}} runs the "
+                "factory's defaults, which need not suit the plant)"
+            )
+        kwargs = dict(self.gains.get(controller, {}))
+        kwargs.update(gains or {})
+        return self._example(spec, controller, kwargs, limits, horizon)
+
+    def _reference_order(self, spec, controller: str) -> int:
         order = spec.reference_order(self.order)
         if order is None:
             raise ValueError(
                 f"{controller!r} regulates to the origin and reads no reference; the "
                 f"{self.name} preset tracks x1d(t)"
             )
-        kwargs = dict(self.gains.get(controller, {}))
-        kwargs.update(gains or {})
+        return order
+
+    def _example(self, spec, controller: str, kwargs, limits: bool, horizon) -> Example:
+        """The loop under ``spec`` with exactly the gains ``kwargs`` (no preset merged)."""
+        order = self._reference_order(spec, controller)
         ctrl = spec(self.model, **kwargs)
         loop = closed_loop(
             plant(self.model),
@@ -326,6 +352,13 @@ def ship_course(speed: float = 9.0) -> Benchmark:
     LSODA crawled on the DSC loop.
 
     **Preset.** ψ_d(t) = 10° sin(2π t / 150 s) from ψ(0) = 5°, 300 s.
+    Backstepping and command-filtered backstepping couple their first two
+    errors with the weight g1 = 1 (z1' = -K1 z1 + z2, z2' = -K2 z2 - z1 +
+    g2 z3 along the nominal plant), so these two modes are at least 1 rad/s
+    fast unless K2 - K1 > 2, far beyond what ±30° and 10°/s of rudder give
+    the ship; their presets take a small K1 and a large K2 (K1 = 0.05 and
+    K2 = 20 put the modes near -0.1 and -20 rad/s). With K = (0.05, 1, 0.5)
+    backstepping's max |e| after 100 s is 83 % of the reference's amplitude.
 
     Parameters
     ----------
@@ -393,6 +426,8 @@ def ship_course(speed: float = 9.0) -> Benchmark:
                 "tau": 0.1,
             },
             "dsc": {"K": [0.1, 0.5, 2.0], "tau": 0.1},
+            "cfb": {"K": [0.05, 10.0, 0.2], "omega": 20.0},
+            "backstepping": {"K": [0.05, 20.0, 0.5]},
         },
         x0=(math.radians(5.0), 0.0, 0.0),
         horizon=300.0,
@@ -503,6 +538,8 @@ def flexible_joint(
                 "tau": 0.01,
             },
             "dsc": {"K": [5.0, 10.0, 20.0, 40.0], "tau": 0.01},
+            "cfb": {"K": [5.0, 10.0, 10.0, 10.0], "omega": 150.0},
+            "backstepping": {"K": [5.0, 10.0, 10.0, 10.0]},
         },
         x0=(0.2, 0.0, 0.2, 0.0),
         horizon=20.0,
@@ -608,6 +645,8 @@ def dc_motor(
                 "tau": 2e-4,
             },
             "dsc": {"K": [100.0, 2000.0, 10000.0], "tau": 2e-4},
+            "cfb": {"K": [50.0, 500.0, 2000.0], "omega": 1000.0},
+            "backstepping": {"K": [50.0, 500.0, 2000.0]},
         },
         x0=(0.2, 0.0, 0.0),
         horizon=3.0,
@@ -692,6 +731,8 @@ def moore_greitzer() -> Benchmark:
         gains={
             "ftdsc": {"K": [1.0, 2.0], "gamma": [1.0, 2.0], "alpha": 0.8, "tau": 0.01},
             "dsc": {"K": [2.0, 4.0], "tau": 0.01},
+            "cfb": {"K": [2.0, 4.0], "omega": 100.0},
+            "backstepping": {"K": [4.0, 4.0]},
         },
         x0=(-0.5, 0.5),
         horizon=30.0,
@@ -785,6 +826,8 @@ def inverted_pendulum(
         gains={
             "ftdsc": {"K": [2.0, 5.0], "gamma": [2.0, 5.0], "alpha": 0.8, "tau": 0.01},
             "dsc": {"K": [4.0, 10.0], "tau": 0.01},
+            "cfb": {"K": [4.0, 10.0], "omega": 100.0},
+            "backstepping": {"K": [4.0, 10.0]},
         },
         x0=(math.pi / 60.0, 0.0),
         horizon=20.0,
@@ -801,3 +844,240 @@ PLANTS = {
     "moore_greitzer": moore_greitzer,
     "inverted_pendulum": inverted_pendulum,
 }
+
+
+# --------------------------------------------------------------------------- one sweep
+
+#: The bound the presets are held to: max |e| after the transient, as a fraction of the
+#: reference's amplitude (``tests/test_plants.py``, ``benchmarks/plants.py``).
+TRACKING_BOUND = 0.05
+
+
+class _PresetMetrics:
+    """`tracking_metrics` with each plant's transient and band, found by the loop's name.
+
+    `sweep` hands a metric the response alone; the loops of `Benchmark.example`
+    are named ``"{plant}_{controller}"``, which says whose transient applies.
+    """
+
+    def __init__(self, benches: Mapping[str, Benchmark], controllers):
+        self.loops = {f"{b.name}_{c}": b for b in benches.values() for c in controllers}
+
+    def __call__(self, resp) -> dict:
+        from .metrics import tracking_metrics
+
+        name = str(getattr(resp, "sysname", ""))
+        if name not in self.loops:
+            raise ValueError(f"no plant of this comparison runs the loop {name!r}")
+        bench = self.loops[name]
+        amplitude = bench.reference["amplitude"]
+        out = tracking_metrics(resp, transient=bench.transient, band=TRACKING_BOUND * amplitude)
+        out["relative_max_error"] = out["max_error"] / amplitude
+        out["tracks"] = bool(out["relative_max_error"] < TRACKING_BOUND)
+        if "u_plant" in resp.signal_names:
+            out["peak_u_plant"] = float(np.abs(resp.signal("u_plant")).max())
+        return out
+
+
+def _takes_filter(factory) -> bool:
+    import inspect
+
+    try:
+        params = inspect.signature(factory).parameters.values()
+    except (TypeError, ValueError):
+        return False
+    return any(p.name == "filter" or p.kind is p.VAR_KEYWORD for p in params)
+
+
+#: The keywords that set a controller's own filters (τ of the first-order filters, ω_n and ζ
+#: of the command filters): dropped from a preset when `compare` swaps the filters.
+FILTER_KEYWORDS = ("tau", "omega", "zeta")
+
+
+class _Factory:
+    """``run -> Example``: the run's plant under the run's controller and filter.
+
+    It holds the registry entries themselves, so a process pool's workers
+    build a controller registered in this process only.
+    """
+
+    def __init__(self, benches, specs, gains, filters, limits, horizon):
+        self.benches, self.specs, self.gains, self.filters = benches, specs, gains, filters
+        self.limits, self.horizon = limits, horizon
+
+    def __call__(self, run) -> Example:
+        bench = self.benches[run["plant"]]
+        controller = run["controller"]
+        label = run["filter"]
+        given = self.gains.get(controller)
+        preset = bench.gains.get(controller)
+        if isinstance(given, str):  # another controller's presets
+            if given not in bench.gains:
+                raise ValueError(
+                    f"the {bench.name} preset has no gains for {given!r}, whose presets "
+                    f"{controller!r} borrows"
+                )
+            preset, given = bench.gains[given], None
+        elif given is not None:
+            given = given.get(bench.name)
+        if preset is None and given is None:
+            raise ValueError(
+                f"the {bench.name} preset has no gains for {controller!r} and compare() was "
+                f"given none: pass gains={{{controller!r}: {{{bench.name!r}: {{...}}}}}} or "
+                f"gains={{{controller!r}: 'dsc'}} (another controller's presets)"
+            )
+        kwargs = dict(preset or {})
+        factory = self.filters.get(label)
+        if isinstance(factory, Mapping):  # a filter per plant
+            if bench.name not in factory:
+                raise ValueError(f"filter {label!r} has no factory for {bench.name}")
+            factory = factory[bench.name]
+        if factory is not None:  # the preset's own filters give way to the swapped ones
+            kwargs = {k: v for k, v in kwargs.items() if k not in FILTER_KEYWORDS}
+            kwargs["filter"] = factory
+        kwargs.update(given or {})
+        spec = self.specs[controller]
+        return bench._example(spec, controller, kwargs, self.limits, self.horizon)
+
+
+def compare(
+    controllers=None,
+    plants=None,
+    *,
+    filters: Mapping | None = None,
+    gains: Mapping | None = None,
+    limits: bool = True,
+    horizon: float | None = None,
+    metrics=None,
+    executor=None,
+    progress: bool | None = None,
+    **simulate_kwargs,
+):
+    """The gallery under several controllers and filters, in one `sweep`: a row per run.
+
+    Parameters
+    ----------
+    controllers : sequence of str, optional
+        Names in `CONTROLLERS`; default every entry that reads a reference,
+        in the registry's order, so a controller registered with
+        ``fb.CONTROLLERS["name"] = fb.ControllerSpec(...)`` is in.
+    plants : sequence of str or Benchmark, optional
+        Names in `PLANTS` or `Benchmark` objects (another ship speed, ...),
+        with distinct names; default every plant of `PLANTS`.
+    filters : mapping of str to callable or None, optional
+        Label -> ``filter(i) -> block`` factory, as ``filter=`` of
+        `dsc_controller` (None: the controller's own filters), or label ->
+        mapping plant name -> factory, for filters tuned per plant. With a
+        swapped filter the preset's keywords of the controller's own filters
+        (`FILTER_KEYWORDS`: ``tau``, ``omega``, ``zeta``) are left out. A
+        controller whose factory takes no ``filter=`` (backstepping) runs
+        once, with filter ``"own"``. Default: ``{"own": None}``.
+    gains : mapping, optional
+        By controller name: a mapping plant name -> gains, over that plant's
+        preset, or the name of another controller whose presets it borrows
+        (``{"my_dsc": "dsc"}``). A controller with neither a preset nor gains
+        on a plant makes that run's row an error.
+    limits : bool, optional
+        The physical input limits in the loop (default True).
+    horizon : float, optional
+        Simulated time instead of each plant's (it must exceed the plant's
+        transient for the default metrics).
+    metrics : callable, optional
+        ``metrics(response) -> dict``. Default: `tracking_metrics` with each
+        plant's transient and a band of 5 % of its reference's amplitude,
+        plus ``relative_max_error`` (max |e| after the transient over the
+        amplitude), ``tracks`` (below 5 %, the presets' bound) and
+        ``peak_u_plant`` (after the limits, where the plant has some).
+    executor, progress, **simulate_kwargs
+        As for `sweep`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``plant``, ``controller``, ``filter``, then the metrics and
+        ``error_type``, ``error`` ("" for a run that went through).
+
+    Raises
+    ------
+    ValueError
+        For a controller or plant name that is not in the registry or the
+        gallery, or two plants of the same name.
+
+    Examples
+    --------
+    A variant registered under a new name (here DSC itself, borrowing DSC's
+    presets) against DSC and backstepping, with DSC's filters also swapped
+    for a command filter:
+
+    >>> import functools, ftdsc_blocks as fb
+    >>> fb.CONTROLLERS["my_dsc"] = fb.CONTROLLERS["dsc"]
+    >>> table = fb.plants.compare(
+    ...     ["dsc", "my_dsc", "backstepping"], ["moore_greitzer"],
+    ...     filters={"own": None, "command": functools.partial(fb.command_filter, omega=100.0)},
+    ...     gains={"my_dsc": "dsc"}, progress=False)
+    >>> print(table[["controller", "filter", "tracks", "error"]].to_string(index=False))
+      controller  filter  tracks error
+             dsc     own    True
+             dsc command    True
+          my_dsc     own    True
+          my_dsc command    True
+    backstepping     own    True
+    >>> del fb.CONTROLLERS["my_dsc"]
+    """
+    from .sweep import sweep
+
+    if controllers is None:
+        controllers = list(CONTROLLERS)
+        default = True
+    else:
+        controllers = [controllers] if isinstance(controllers, str) else list(controllers)
+        default = False
+    unknown = [c for c in controllers if c not in CONTROLLERS]
+    if unknown:
+        raise ValueError(
+            f"controllers must be names in fb.CONTROLLERS {sorted(CONTROLLERS)}, got {unknown}"
+        )
+    benches: dict[str, Benchmark] = {}
+    for item in PLANTS if plants is None else ([plants] if isinstance(plants, str) else plants):
+        if isinstance(item, str):
+            if item not in PLANTS:
+                raise ValueError(f"plants must be names in {sorted(PLANTS)}, got {item!r}")
+            item = PLANTS[item]()
+        if not isinstance(item, Benchmark):
+            raise TypeError(f"plants must be names or Benchmark objects, got {item!r}")
+        if item.name in benches:
+            raise ValueError(f"two plants are named {item.name!r}; compare them in two calls")
+        benches[item.name] = item
+    filters = {"own": None} if filters is None else dict(filters)
+    if not filters:
+        raise ValueError("filters must name at least one filter (None: the controller's own)")
+    gains = dict(gains or {})
+    for controller, given in gains.items():
+        if controller not in controllers:
+            raise ValueError(f"gains names {controller!r}, which is not among {controllers}")
+        if isinstance(given, str):
+            continue
+        stray = [p for p in given if p not in benches and p not in PLANTS]
+        if stray:
+            raise ValueError(
+                f"gains[{controller!r}] must be keyed by plant names {sorted(PLANTS)} (or the "
+                f"name of a controller whose presets it borrows), got {stray}"
+            )
+    runs = []
+    for name, bench in benches.items():
+        for controller in controllers:
+            spec = CONTROLLERS[controller]
+            if default and spec.reference_order(bench.order) is None:
+                continue  # a regulator: nothing to track
+            labels = list(filters) if _takes_filter(spec.factory) else ["own"]
+            runs += [{"plant": name, "controller": controller, "filter": k} for k in labels]
+    specs = {name: CONTROLLERS[name] for name in controllers}
+    factory = _Factory(benches, specs, gains, filters, limits, horizon)
+    return sweep(
+        factory,
+        runs,
+        metrics=_PresetMetrics(benches, controllers) if metrics is None else metrics,
+        executor=executor,
+        progress=progress,
+        **simulate_kwargs,
+    )

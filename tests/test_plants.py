@@ -5,14 +5,19 @@ physical variables, and compared with ``plant.dynamics`` at random states
 (every x_i of the gallery is a physical variable itself, so the mapping is
 the identity, in the order ``Benchmark.states`` gives). The presets must keep
 max |e| after their transient under 5 % of the reference's amplitude, under
-FTDSC and DSC, with the physical limits in the loop; they measured at most
-2.2 % (Moore-Greitzer, DSC), see ``benchmarks/plants.py``.
+FTDSC, DSC, command-filtered backstepping and backstepping, with the physical
+limits in the loop; they measured at most 2.2 % (Moore-Greitzer, DSC), see
+``benchmarks/plants.py``. `plants.compare` puts them, and any controller
+registered besides, into one sweep.
 """
 
+import functools
 import math
+import multiprocessing
 import pickle
 import shutil
 import subprocess
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 import pytest
@@ -23,6 +28,7 @@ from ftdsc_blocks import plants
 RNG = np.random.default_rng(20150101)
 NAMES = sorted(plants.PLANTS)
 TRACKING_BOUND = 0.05  # of the reference's amplitude
+PRESETS = ("ftdsc", "dsc", "cfb", "backstepping")  # every plant has gains for each
 
 
 def random_states(low, high, count=25):
@@ -148,16 +154,23 @@ def test_inverted_pendulum_is_the_cart_pole_with_the_cart_eliminated():
 
 @pytest.fixture(scope="module")
 def responses():
-    """Every preset under FTDSC and DSC, simulated once for the tests below."""
+    """Every preset under every controller with presets, simulated once for the tests below."""
     out = {}
     for name in NAMES:
         bench = plants.PLANTS[name]()
-        for controller in ("ftdsc", "dsc"):
+        for controller in PRESETS:
             out[name, controller] = bench, bench.example(controller).simulate()
     return out
 
 
-@pytest.mark.parametrize("controller", ["ftdsc", "dsc"])
+@pytest.mark.parametrize("name", NAMES)
+def test_every_plant_has_a_preset_for_each_controller(name):
+    bench = plants.PLANTS[name]()
+    assert sorted(bench.gains) == sorted(PRESETS)
+    assert plants.TRACKING_BOUND == TRACKING_BOUND
+
+
+@pytest.mark.parametrize("controller", PRESETS)
 @pytest.mark.parametrize("name", NAMES)
 def test_each_preset_tracks_its_reference(responses, name, controller):
     bench, resp = responses[name, controller]
@@ -166,8 +179,16 @@ def test_each_preset_tracks_its_reference(responses, name, controller):
     assert np.all(np.isfinite(resp.states))
 
 
+def test_backstepping_reads_the_reference_up_to_the_plants_order(responses):
+    for name in NAMES:
+        bench, resp = responses[name, "backstepping"]
+        ex = bench.example("backstepping")
+        reference = [b for b in ex.loop.syslist if b.name == "reference"]
+        assert len(reference[0].output_labels) == bench.order + 1, name
+
+
 def test_the_presets_stay_where_the_models_hold(responses):
-    for controller in ("ftdsc", "dsc"):
+    for controller in PRESETS:
         bench, resp = responses["inverted_pendulum", controller]
         assert np.abs(resp.signal("x1")).max() < 0.2  # |theta| < pi/2 with a wide margin
         bench, resp = responses["ship_course", controller]
@@ -190,10 +211,12 @@ def test_presets_pickle(name):
 @pytest.mark.parametrize("name", NAMES)
 def test_export_c_accepts_their_controllers(name, tmp_path):
     bench = plants.PLANTS[name]()
-    for controller in ("ftdsc", "dsc"):
+    for controller in PRESETS:
         ctrl = fb.CONTROLLERS[controller](bench.model, **bench.gains[controller])
         cname = f"{name}_{controller}"
-        header, source = fb.export_c(ctrl, 1e-3, tmp_path, name=cname)
+        # the command filters and CFB's compensating signals have no exact one-period form
+        filters = "euler" if controller == "cfb" else "exact"
+        header, source = fb.export_c(ctrl, 1e-3, tmp_path, name=cname, filters=filters)
         assert f"double {cname}_step(" in header.read_text()
         cc = shutil.which("cc")
         if cc:  # the C must at least compile
@@ -214,3 +237,104 @@ def test_example_refuses_what_it_cannot_build():
     ex = bench.example("dsc", gains={"K": [3.0, 5.0]}, limits=False, horizon=2.0)
     assert ex.loop.params["K1"] == 3.0 and ex.horizon == 2.0
     assert "u_plant" not in plants.ship_course().example("dsc", limits=False).loop.output_labels
+
+
+def test_a_controller_without_a_preset_is_refused_by_name(monkeypatch):
+    monkeypatch.setitem(fb.CONTROLLERS, "dsc_copy", fb.CONTROLLERS["dsc"])
+    bench = plants.inverted_pendulum()
+    with pytest.raises(ValueError, match=r"inverted_pendulum preset has no gains for 'dsc_copy'"):
+        bench.example("dsc_copy")
+    ex = bench.example("dsc_copy", gains={})  # the factory's defaults, asked for
+    assert ex.loop.params["K1"] == 2.0 and ex.loop.name == "inverted_pendulum_dsc_copy"
+    ex = bench.example("dsc_copy", gains=bench.gains["dsc"])
+    assert ex.loop.params["K2"] == 10.0
+
+
+# ---------------------------------------------------------------- one sweep
+
+
+def test_compare_runs_a_registered_controller_next_to_the_presets(monkeypatch):
+    monkeypatch.setitem(fb.CONTROLLERS, "dsc_copy", fb.CONTROLLERS["dsc"])
+    mg = plants.moore_greitzer()
+    table = plants.compare(
+        plants=["moore_greitzer", "inverted_pendulum"],
+        gains={"dsc_copy": {"moore_greitzer": mg.gains["dsc"]}},  # none on the pendulum
+        progress=False,
+    )
+    # the default: every registry entry that reads a reference, FTS (a regulator) left out
+    expected = [c for c in fb.CONTROLLERS if c != "fts"]
+    assert list(table["controller"].unique()) == expected and "dsc_copy" in expected
+    assert list(table.columns[:3]) == ["plant", "controller", "filter"]
+    assert (table["filter"] == "own").all()
+    by = table.set_index(["plant", "controller"])
+    copy, dsc = by.loc["moore_greitzer", "dsc_copy"], by.loc["moore_greitzer", "dsc"]
+    assert copy["max_error"] == dsc["max_error"] and copy["nfev"] == dsc["nfev"]
+    failed = by.loc["inverted_pendulum", "dsc_copy"]  # the one failing run: a row, its error
+    assert failed["error_type"] == "ValueError"
+    assert "inverted_pendulum preset has no gains for 'dsc_copy'" in failed["error"]
+    assert np.isnan(failed["max_error"])
+    rest = table[table["controller"] != "dsc_copy"]
+    assert (rest["error"] == "").all() and rest["tracks"].all()
+    assert (rest["relative_max_error"] < TRACKING_BOUND).all()
+    for row in rest.itertuples():  # the metrics are the plant's own: its transient
+        bench = plants.PLANTS[row.plant]()
+        m = fb.tracking_metrics(bench.example(row.controller).simulate(), transient=bench.transient)
+        assert row.max_error == m["max_error"]
+
+
+def test_compare_swaps_the_filters_where_the_factory_takes_them():
+    per_plant = {
+        "moore_greitzer": functools.partial(fb.command_filter, omega=100.0),
+        "inverted_pendulum": functools.partial(fb.command_filter, omega=100.0),
+    }
+    table = plants.compare(
+        ["dsc", "cfb", "backstepping"],
+        ["moore_greitzer"],
+        filters={"own": None, "command": per_plant, "pendulum only": {"inverted_pendulum": None}},
+        progress=False,
+    )
+    rows = table[["controller", "filter"]].values.tolist()
+    assert rows == [
+        ["dsc", "own"],
+        ["dsc", "command"],
+        ["dsc", "pendulum only"],
+        ["cfb", "own"],
+        ["cfb", "command"],
+        ["cfb", "pendulum only"],
+        ["backstepping", "own"],  # no filter to swap: once
+    ]
+    by = table.set_index(["controller", "filter"])
+    assert by.loc[("dsc", "command"), "error"] == ""  # tau left out for the command filter
+    assert by.loc[("dsc", "command"), "max_error"] != by.loc[("dsc", "own"), "max_error"]
+    assert "no factory for moore_greitzer" in by.loc[("dsc", "pendulum only"), "error"]
+    # CFB's own filters are command filters; the swapped one has the same omega, default zeta
+    assert by.loc[("cfb", "command"), "max_error"] == by.loc[("cfb", "own"), "max_error"]
+
+
+def test_compare_refuses_what_names_nothing():
+    with pytest.raises(ValueError, match="fb.CONTROLLERS"):
+        plants.compare(["pid"])
+    with pytest.raises(ValueError, match="plants must be names"):
+        plants.compare(["dsc"], ["ship"])
+    with pytest.raises(ValueError, match="two plants are named"):
+        plants.compare(["dsc"], [plants.ship_course(6.0), plants.ship_course(12.0)])
+    with pytest.raises(ValueError, match="not among"):
+        plants.compare(["dsc"], gains={"ftdsc": "dsc"})
+    with pytest.raises(ValueError, match="keyed by plant names"):
+        plants.compare(["dsc"], gains={"dsc": {"K": [1.0, 2.0]}})
+
+
+def test_compare_runs_a_registered_controller_on_a_fresh_process(monkeypatch):
+    # a spawned worker imports the registry afresh, without dsc_copy: compare ships the entry
+    monkeypatch.setitem(fb.CONTROLLERS, "dsc_copy", fb.CONTROLLERS["dsc"])
+    pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
+    with pool:
+        table = plants.compare(
+            ["dsc", "dsc_copy"],
+            ["moore_greitzer"],
+            gains={"dsc_copy": "dsc"},
+            executor=pool,
+            progress=False,
+        )
+    assert (table["error"] == "").all(), table["error"].tolist()
+    assert table["max_error"].iloc[0] == table["max_error"].iloc[1]
