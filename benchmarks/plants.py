@@ -1,4 +1,4 @@
-"""The gallery of benchmark plants under FTDSC and DSC: tracking and cost, one table.
+"""The gallery of benchmark plants under FTDSC, DSC, CFB and backstepping: one table.
 
     python benchmarks/plants.py [--runs N]
 
@@ -10,9 +10,10 @@ peak |u| the controller asks for and the peak of what reaches the plant
 (after the limits), the settling time into |e| <= 5 % of the reference's
 amplitude (the bound tests/test_plants.py holds the presets to after the
 transient), the right-hand-side evaluations, and the CPU time of the
-integration (process time, median of ``--runs`` runs). The gains were chosen
-for each controller on its own; the table measures the presets, it does not
-rank the designs.
+integration (process time, median of ``--runs`` runs). The controllers are
+every one with presets: FTDSC, DSC, command-filtered backstepping (CFB) and
+backstepping. The gains were chosen for each controller on its own; the
+table measures the presets, it does not rank the designs.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ import scipy
 import ftdsc_blocks as fb
 from ftdsc_blocks import plants
 
-CONTROLLERS = ("ftdsc", "dsc")
+CONTROLLERS = {"ftdsc": "FTDSC", "dsc": "DSC", "cfb": "CFB", "backstepping": "backstepping"}
 BAND = 0.05  # settling band, as a fraction of the reference's amplitude (the tests' bound)
 
 
@@ -111,7 +112,7 @@ def main(argv=None):
                 else f"{m['settling_time']:.3g}"
             )
             print(
-                f"| {name} | {controller.upper()} | {limits or 'none'} | {m['max_error']:.2e} "
+                f"| {name} | {CONTROLLERS[controller]} | {limits or 'none'} | {m['max_error']:.2e} "
                 f"| {m['rms_error']:.2e} | {m['peak_u']:.3g} | {at_plant} | {settle} "
                 f"| {m['nfev']} | {m['cpu']:.3f} |",
                 flush=True,
@@ -130,7 +131,8 @@ def main(argv=None):
         "Times in the plant's unit (s; normalised for Moore-Greitzer). Peak abs(u) is the "
         "controller's output, usually at t = 0; 'at the plant' is after the saturation and "
         "rate limit. CPU time: the integration's process time, median of "
-        f"{args.runs} runs."
+        f"{args.runs} runs. The gains were chosen for each controller on its own "
+        "(fb.plants' presets): the table measures the presets, it does not rank the designs."
     )
 
 
