@@ -1,7 +1,7 @@
 """A gallery of strict-feedback benchmark plants, each with a preset loop.
 
 Five plants from the backstepping literature, each cast in the form of
-`StrictFeedbackModel` with known control gains::
+`~ftdsc_blocks.StrictFeedbackModel` with known control gains::
 
     x_i' = g_i(x1..xi) x_{i+1} + f_i^0(x1..xi) + Δf_i,    x_n' = g_n(x) u + f_n^0(x) + Δf_n
 
@@ -9,7 +9,8 @@ Every function returns a `Benchmark`: the model (sympy terms, so the loop
 pickles and its controllers export to C), the physical parameters, what
 each x_i is, and a preset (reference, gains for FTDSC, DSC, command-filtered
 backstepping and backstepping, initial state, horizon, actuator limits) whose
-`Benchmark.example` builds the closed loop through `CONTROLLERS`:
+`~ftdsc_blocks.Benchmark.example` builds the closed loop through
+`~ftdsc_blocks.CONTROLLERS`:
 
 >>> import ftdsc_blocks as fb
 >>> sorted(fb.plants.PLANTS)
@@ -21,7 +22,7 @@ True
 
 `compare` runs every plant under every registry controller that tracks a
 reference (a newly registered one too), with the filters swapped if asked,
-in one `sweep`: a table with a row per run, a failed run a row with its error.
+in one `~ftdsc_blocks.sweep`: a table with a row per run, a failed run a row with its error.
 
 The preset gains were chosen by simulation, for each controller on its
 own, to track the preset reference with the physical limits in the loop
@@ -99,8 +100,8 @@ class Benchmark:
         Time after which the response counts as steady (for
         `tracking_metrics`).
     limits : mapping, optional
-        Physical limits of the input: ``"saturation"`` (|u| <= L) and
-        ``"rate_limit"`` (|u'| <= R, with ``"rate_time_constant"``), put in
+        Physical limits of the input: ``"saturation"`` (``|u| <= L``) and
+        ``"rate_limit"`` (``|u'| <= R``, with ``"rate_time_constant"``), put in
         the loop as `saturation` and `rate_limit` blocks.
     actuator_x0 : mapping, optional
         Initial states of the limit blocks by state label (as for
@@ -108,6 +109,13 @@ class Benchmark:
         physical.
     source : str, optional
         Where the equations and numbers come from, in short.
+
+    Examples
+    --------
+    >>> import ftdsc_blocks as fb
+    >>> bench = fb.plants.dc_motor()
+    >>> bench.name, bench.order, sorted(bench.gains)
+    ('dc_motor', 3, ['backstepping', 'cfb', 'dsc', 'ftdsc'])
     """
 
     name: str
@@ -127,7 +135,14 @@ class Benchmark:
 
     @property
     def order(self) -> int:
-        """The order n of the model."""
+        """The order n of the model.
+
+        Examples
+        --------
+        >>> import ftdsc_blocks as fb
+        >>> fb.plants.flexible_joint().order
+        4
+        """
         return self.model.order
 
     def reference_block(self, order: int = 1) -> LibraryBlock:
@@ -345,7 +360,7 @@ def ship_course(speed: float = 9.0) -> Benchmark:
     **Limits.** The commanded rudder goes through `saturation` (±30°) and
     `rate_limit` (10°/s, time constant 0.05 s). MSS limits the rate of δ
     itself; here the limit acts on δ_c, and since δ is a first-order lag of
-    δ_c, |δ'| <= 10°/s follows as long as it holds at the start: the rate
+    δ_c, ``|δ'| <= 10°/s`` follows as long as it holds at the start: the rate
     limiter starts at δ(0), the servo at rest (``actuator_x0``), not on the
     controller's first command. The rate limiter's time constant is a
     decision: 50 ms against the servo's 1 s, since at the default 1 ms
@@ -353,12 +368,14 @@ def ship_course(speed: float = 9.0) -> Benchmark:
 
     **Preset.** ψ_d(t) = 10° sin(2π t / 150 s) from ψ(0) = 5°, 300 s.
     Backstepping and command-filtered backstepping couple their first two
-    errors with the weight g1 = 1 (z1' = -K1 z1 + z2, z2' = -K2 z2 - z1 +
-    g2 z3 along the nominal plant), so these two modes are at least 1 rad/s
-    fast unless K2 - K1 > 2, far beyond what ±30° and 10°/s of rudder give
-    the ship; their presets take a small K1 and a large K2 (K1 = 0.05 and
-    K2 = 20 put the modes near -0.1 and -20 rad/s). With K = (0.05, 1, 0.5)
-    backstepping's max |e| after 100 s is 83 % of the reference's amplitude.
+    errors (backstepping's z_i, CFB's compensated v_i) with the weight
+    g1 = 1: z1' = -K1 z1 + z2, z2' = -K2 z2 - z1 + g2 z3 along the nominal
+    plant, whose two modes have a product of K1 K2 + 1 and are complex, of
+    modulus at least 1 rad/s, unless ``|K2 - K1| >= 2``. That is far faster
+    than ±30° and 10°/s of rudder can turn the ship; their presets take a
+    small K1 and a large K2 (K1 = 0.05 and K2 = 20 put the modes near -0.1
+    and -20 rad/s). With K = (0.05, 1, 0.5) backstepping's max ``|e|`` after
+    100 s is 83 % of the reference's amplitude.
 
     Parameters
     ----------
@@ -689,7 +706,7 @@ def moore_greitzer() -> Benchmark:
     against the book, nor its sign of u; another sign only flips g2).
 
     **Uncertainty.** Δf1 = -0.1 (3/2 φ² + 1/2 φ³): a characteristic 10 %
-    more curved than the model; bound ρ1 = 0.1 (3/2 φ² + 1/2 |φ|³).
+    more curved than the model; bound ρ1 = 0.1 (3/2 φ² + 1/2 ``|φ|³``).
 
     **Preset.** φ_d(t) = 0.3 sin(2π t / 10) from (φ, ψ)(0) = (-0.5, 0.5),
     30 time units; no input limit (the model is normalised).
@@ -764,8 +781,8 @@ def inverted_pendulum(
         x2' = g2(x1) u + f2(x1, x2)
         g2 = cos x1 / [(m_c + m) l (4/3 - m cos² x1 / (m_c + m))]
 
-    g2 vanishes at θ = ±π/2: the laws need |θ| < π/2, which the preset keeps
-    (|θ| stays below 0.1 rad).
+    g2 vanishes at θ = ±π/2: the laws need ``|θ| < π/2``, which the preset keeps
+    (``|θ|`` stays below 0.1 rad).
 
     **Source.** J.-J. E. Slotine and W. Li, *Applied Nonlinear Control*,
     Prentice Hall, 1991, with their numbers m_c = 1 kg (cart), m = 0.1 kg
@@ -848,7 +865,7 @@ PLANTS = {
 
 # --------------------------------------------------------------------------- one sweep
 
-#: The bound the presets are held to: max |e| after the transient, as a fraction of the
+#: The bound the presets are held to: max ``|e|`` after the transient, as a fraction of the
 #: reference's amplitude (``tests/test_plants.py``, ``benchmarks/plants.py``).
 TRACKING_BOUND = 0.05
 
@@ -953,25 +970,26 @@ def compare(
     progress: bool | None = None,
     **simulate_kwargs,
 ):
-    """The gallery under several controllers and filters, in one `sweep`: a row per run.
+    """The gallery under several controllers and filters, in one sweep: a row per run.
 
     Parameters
     ----------
     controllers : sequence of str, optional
-        Names in `CONTROLLERS`; default every entry that reads a reference,
-        in the registry's order, so a controller registered with
+        Names in `~ftdsc_blocks.CONTROLLERS`; default every entry that reads
+        a reference, in the registry's order, so a controller registered with
         ``fb.CONTROLLERS["name"] = fb.ControllerSpec(...)`` is in.
     plants : sequence of str or Benchmark, optional
-        Names in `PLANTS` or `Benchmark` objects (another ship speed, ...),
-        with distinct names; default every plant of `PLANTS`.
+        Names in `~ftdsc_blocks.PLANTS` or `Benchmark` objects (another
+        ship speed, ...), with distinct names; default every plant.
     filters : mapping of str to callable or None, optional
         Label -> ``filter(i) -> block`` factory, as ``filter=`` of
-        `dsc_controller` (None: the controller's own filters), or label ->
-        mapping plant name -> factory, for filters tuned per plant. With a
-        swapped filter the preset's keywords of the controller's own filters
-        (`FILTER_KEYWORDS`: ``tau``, ``omega``, ``zeta``) are left out. A
-        controller whose factory takes no ``filter=`` (backstepping) runs
-        once, with filter ``"own"``. Default: ``{"own": None}``.
+        `~ftdsc_blocks.dsc_controller` (None: the controller's own filters),
+        or label -> mapping plant name -> factory, for filters tuned per
+        plant. With a swapped filter the preset's keywords of the
+        controller's own filters (`FILTER_KEYWORDS`: ``tau``, ``omega``,
+        ``zeta``) are left out. A controller whose factory takes no
+        ``filter=`` (backstepping) runs once, with filter ``"own"``.
+        Default: ``{"own": None}``.
     gains : mapping, optional
         By controller name: a mapping plant name -> gains, over that plant's
         preset, or the name of another controller whose presets it borrows
@@ -983,13 +1001,21 @@ def compare(
         Simulated time instead of each plant's (it must exceed the plant's
         transient for the default metrics).
     metrics : callable, optional
-        ``metrics(response) -> dict``. Default: `tracking_metrics` with each
-        plant's transient and a band of 5 % of its reference's amplitude,
-        plus ``relative_max_error`` (max |e| after the transient over the
+        ``metrics(response) -> dict``. Default:
+        `~ftdsc_blocks.tracking_metrics` with each plant's transient and a
+        band of 5 % of its reference's amplitude, plus
+        ``relative_max_error`` (max ``|e|`` after the transient over the
         amplitude), ``tracks`` (below 5 %, the presets' bound) and
         ``peak_u_plant`` (after the limits, where the plant has some).
-    executor, progress, **simulate_kwargs
-        As for `sweep`.
+    executor : concurrent.futures.Executor or distributed.Client, optional
+        Where the runs go, as for `~ftdsc_blocks.sweep` (serially by
+        default). The factory carries the registry entries it needs, so a
+        controller registered in this process runs on a process pool's
+        workers too.
+    progress : bool, optional
+        A progress bar, as for `~ftdsc_blocks.sweep`.
+    **simulate_kwargs
+        Passed to `~ftdsc_blocks.simulate` (``method``, ``atol``, ...).
 
     Returns
     -------
