@@ -79,7 +79,9 @@ GROUPS: dict[str, tuple[str, str]] = {
         "Five plants from the backstepping literature in strict-feedback form with "
         "known control gains (ship course, flexible-joint manipulator, DC motor, "
         "Moore-Greitzer compressor, inverted pendulum), each with its equations, "
-        "parameters and sources, and a preset loop for FTDSC and DSC.",
+        "parameters and sources, and a preset loop for FTDSC, DSC, command-filtered "
+        "backstepping and backstepping; ``plants.compare`` runs them, and any controller "
+        "registered besides, in one sweep.",
     ),
 }
 
