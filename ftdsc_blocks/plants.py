@@ -38,7 +38,7 @@ gains.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -854,7 +854,7 @@ def inverted_pendulum(
 
 
 #: Every plant of the gallery: name -> function returning its `Benchmark`.
-PLANTS = {
+PLANTS: dict[str, Callable[..., Benchmark]] = {
     "ship_course": ship_course,
     "flexible_joint": flexible_joint,
     "dc_motor": dc_motor,
