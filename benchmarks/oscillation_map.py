@@ -21,18 +21,13 @@ Prints Markdown tables; ``--figures DIR`` writes ``oscillation_map.png``.
 from __future__ import annotations
 
 import argparse
-import os
-import platform
-import shlex
-import subprocess
 import sys
 import time
 from dataclasses import replace
 from pathlib import Path
 
-import control as ct
 import numpy as np
-import scipy
+from _machine import machine
 
 import ftdsc_blocks as fb
 from ftdsc_blocks import reproduce
@@ -46,27 +41,6 @@ HORIZON, TRANSIENT = 5.0, 2.5
 RK4 = {"method": "RK4", "max_step": 2e-4, "max_nfev": 10**6}
 TIGHT = {"rtol": 1e-9, "atol": 1e-9, "max_nfev": 5 * 10**6}
 MODEL = fb.paper.example_41_model()
-
-
-def machine(argv) -> str:
-    root = Path(__file__).parents[1]
-    try:
-        rev = subprocess.run(
-            ["git", "-C", str(root), "describe", "--always", "--dirty"],
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        rev = "unknown"
-    return "\n".join(
-        [
-            f"command: {shlex.join(['python', *argv])}",
-            f"machine: {platform.platform()}, {platform.machine()}, {os.cpu_count()} CPUs",
-            f"Python {platform.python_version()}, numpy {np.__version__}, "
-            f"scipy {scipy.__version__}, control {ct.__version__}, ftdsc_blocks at {rev}",
-        ]
-    )
 
 
 def example(controller: str, tau: float = 0.01) -> fb.paper.Example:

@@ -19,55 +19,16 @@ table measures the presets, it does not rank the designs.
 from __future__ import annotations
 
 import argparse
-import os
-import platform
-import shlex
-import subprocess
 import sys
-from pathlib import Path
 
-import control as ct
 import numpy as np
-import scipy
+from _machine import machine
 
 import ftdsc_blocks as fb
 from ftdsc_blocks import plants
 
 CONTROLLERS = {"ftdsc": "FTDSC", "dsc": "DSC", "cfb": "CFB", "backstepping": "backstepping"}
 BAND = 0.05  # settling band, as a fraction of the reference's amplitude (the tests' bound)
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
-
-
-def machine(argv) -> str:
-    root = Path(__file__).parents[1]
-    try:
-        rev = subprocess.run(
-            ["git", "-C", str(root), "describe", "--always", "--dirty"],
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        rev = "unknown"
-    usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else "?"
-    return "\n".join(
-        [
-            f"command: {shlex.join(['python', *argv])}",
-            f"machine: {cpu_model()}, {os.cpu_count()} CPUs ({usable} usable), "
-            f"{platform.platform()}",
-            f"Python {platform.python_version()}, numpy {np.__version__}, "
-            f"scipy {scipy.__version__}, control {ct.__version__}, ftdsc_blocks at {rev}",
-        ]
-    )
 
 
 def measure(bench, controller: str, runs: int) -> dict:

@@ -61,10 +61,6 @@ import argparse
 import gc
 import importlib
 import math
-import os
-import platform
-import shlex
-import subprocess
 import sys
 import time
 from dataclasses import dataclass
@@ -73,7 +69,6 @@ from pathlib import Path
 
 import control as ct
 import numpy as np
-import scipy
 from scipy.integrate import odeint, solve_ivp
 
 sys.path.insert(0, str(Path(__file__).parent))  # flat.py, when imported from elsewhere
@@ -81,6 +76,7 @@ sys.path.insert(0, str(Path(__file__).parents[1] / "tests"))
 
 import flat  # noqa: E402
 import flat_models  # noqa: E402
+from _machine import machine  # noqa: E402
 
 import ftdsc_blocks as fb  # noqa: E402
 from ftdsc_blocks import paper  # noqa: E402
@@ -424,30 +420,6 @@ def case_header(split: bool, stock: bool) -> list[str]:
     if stock:
         header += ["stock, 1 round (s)", "stock / flat"]
     return header
-
-
-def machine(argv) -> str:
-    root = Path(__file__).parents[1]
-    try:
-        rev = subprocess.run(
-            ["git", "-C", str(root), "describe", "--always", "--dirty"],
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        rev = "unknown"
-    usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else "?"
-    return "\n".join(
-        [
-            f"machine: {platform.platform()}, {platform.machine()}, "
-            f"{os.cpu_count()} CPUs ({usable} usable)",
-            f"Python {platform.python_version()} ({platform.python_implementation()}), "
-            f"numpy {np.__version__}, scipy {scipy.__version__}, control {ct.__version__}",
-            f"ftdsc_blocks at {rev}",
-            f"command: {shlex.join(['python', *argv])}",
-        ]
-    )
 
 
 def initial_state_cost(orders, rounds: int) -> dict:
