@@ -28,7 +28,7 @@ import ftdsc_blocks as fb
 from ftdsc_blocks import plants
 
 CONTROLLERS = {"ftdsc": "FTDSC", "dsc": "DSC", "cfb": "CFB", "backstepping": "backstepping"}
-BAND = 0.05  # settling band, as a fraction of the reference's amplitude (the tests' bound)
+BAND = plants.TRACKING_BOUND  # settling band, a fraction of the reference's amplitude
 
 
 def measure(bench, controller: str, runs: int) -> dict:

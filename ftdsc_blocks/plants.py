@@ -41,8 +41,10 @@ import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
+import control as ct
 import numpy as np
 
+from ._checks import _positive
 from .actuators import rate_limit, saturation
 from .blocks import LibraryBlock
 from .loop import closed_loop, initial_state
@@ -219,7 +221,9 @@ class Benchmark:
             (``Benchmark.gains``); any other needs ``gains``.
         gains : mapping, optional
             Gains over the preset ones (keywords of the controller's
-            factory, ``filter=`` included for the controllers that take it).
+            factory, ``filter=`` included for the controllers that take it;
+            with ``filter=`` the preset's keywords of the controller's own
+            filters, `FILTER_KEYWORDS`, are left out).
             For a controller without a preset on this plant, ``gains={}``
             runs its factory's defaults, which need not suit the plant.
         limits : bool, optional
@@ -264,8 +268,7 @@ class Benchmark:
                 f"{', '.join(map(repr, self.gains))}); pass gains=... (gains={{}} runs the "
                 "factory's defaults, which need not suit the plant)"
             )
-        kwargs = dict(self.gains.get(controller, {}))
-        kwargs.update(gains or {})
+        kwargs = _merge(self.gains.get(controller, {}), gains or {})
         return self._example(spec, controller, kwargs, limits, horizon)
 
     def _reference_order(self, spec, controller: str) -> int:
@@ -288,9 +291,9 @@ class Benchmark:
             actuator=self.actuators() if limits else (),
             name=f"{self.name}_{controller}",
         )
-        horizon = self.horizon if horizon is None else float(horizon)
+        horizon = self.horizon if horizon is None else _positive("horizon", horizon)
         return Example(
-            name=f"{self.title}, {controller.upper()}",
+            name=f"{self.title}, {_LABELS.get(controller, controller)}",
             loop=loop,
             x0=initial_state(
                 loop, plant=list(self.x0), states=dict(self.actuator_x0) if limits else None
@@ -853,6 +856,10 @@ def inverted_pendulum(
     )
 
 
+#: How the registry's controllers are named in titles.
+_LABELS = {"ftdsc": "FTDSC", "dsc": "DSC", "fts": "FTS", "cfb": "CFB"}
+
+
 #: Every plant of the gallery: name -> function returning its `Benchmark`.
 PLANTS: dict[str, Callable[..., Benchmark]] = {
     "ship_course": ship_course,
@@ -878,7 +885,16 @@ class _PresetMetrics:
     """
 
     def __init__(self, benches: Mapping[str, Benchmark], controllers):
-        self.loops = {f"{b.name}_{c}": b for b in benches.values() for c in controllers}
+        self.loops: dict[str, Benchmark] = {}
+        for b in benches.values():
+            for c in controllers:
+                name = f"{b.name}_{c}"
+                if self.loops.get(name, b) is not b:
+                    raise ValueError(
+                        f"plants {self.loops[name].name!r} and {b.name!r} both name a loop "
+                        f"{name!r} under these controllers; rename one of the plants"
+                    )
+                self.loops[name] = b
 
     def __call__(self, resp) -> dict:
         from .metrics import tracking_metrics
@@ -887,13 +903,22 @@ class _PresetMetrics:
         if name not in self.loops:
             raise ValueError(f"no plant of this comparison runs the loop {name!r}")
         bench = self.loops[name]
-        amplitude = bench.reference["amplitude"]
+        amplitude = bench.reference.get("amplitude", 1.0)
         out = tracking_metrics(resp, transient=bench.transient, band=TRACKING_BOUND * amplitude)
         out["relative_max_error"] = out["max_error"] / amplitude
         out["tracks"] = bool(out["relative_max_error"] < TRACKING_BOUND)
         if "u_plant" in resp.signal_names:
             out["peak_u_plant"] = float(np.abs(resp.signal("u_plant")).max())
         return out
+
+
+def _merge(preset: Mapping, given: Mapping) -> dict:
+    """``given`` over ``preset``; a given ``filter`` drops the preset's own filter keywords."""
+    kwargs = dict(preset)
+    if "filter" in given:
+        kwargs = {k: v for k, v in kwargs.items() if k not in FILTER_KEYWORDS}
+    kwargs.update(given)
+    return kwargs
 
 
 def _takes_filter(factory) -> bool:
@@ -952,7 +977,7 @@ class _Factory:
         if factory is not None:  # the preset's own filters give way to the swapped ones
             kwargs = {k: v for k, v in kwargs.items() if k not in FILTER_KEYWORDS}
             kwargs["filter"] = factory
-        kwargs.update(given or {})
+        kwargs = _merge(kwargs, given or {})
         spec = self.specs[controller]
         return bench._example(spec, controller, kwargs, self.limits, self.horizon)
 
@@ -1026,8 +1051,15 @@ def compare(
     Raises
     ------
     ValueError
-        For a controller or plant name that is not in the registry or the
-        gallery, or two plants of the same name.
+        Before any run: for a controller or plant name that is not in the
+        registry or the gallery, none or duplicates, a regulator named
+        explicitly, two plants of the same name, gains that name no plant
+        or borrow missing presets, a horizon that is not positive or (with
+        the default metrics) within a plant's transient.
+    TypeError
+        Before any run: for a plant that is neither a name nor a
+        `Benchmark`, a filter that is not a factory, gains of the wrong
+        shape, or a keyword `~ftdsc_blocks.simulate` does not take.
 
     Examples
     --------
@@ -1050,7 +1082,7 @@ def compare(
     backstepping     own    True
     >>> del fb.CONTROLLERS["my_dsc"]
     """
-    from .sweep import sweep
+    from .sweep import _check_simulate_kwargs, sweep
 
     if controllers is None:
         controllers = list(CONTROLLERS)
@@ -1063,32 +1095,94 @@ def compare(
         raise ValueError(
             f"controllers must be names in fb.CONTROLLERS {sorted(CONTROLLERS)}, got {unknown}"
         )
+    if not controllers:
+        raise ValueError("controllers must name at least one controller of fb.CONTROLLERS")
+    if len(set(controllers)) < len(controllers):
+        raise ValueError(f"controllers must be distinct, got {controllers}")
+    items: list[str | Benchmark]
+    if plants is None:
+        items = list(PLANTS)
+    elif isinstance(plants, (str, Benchmark)):
+        items = [plants]
+    else:
+        items = list(plants)
+    if not items:
+        raise ValueError(f"plants must name at least one plant of {sorted(PLANTS)}")
     benches: dict[str, Benchmark] = {}
-    for item in PLANTS if plants is None else ([plants] if isinstance(plants, str) else plants):
+    for item in items:
         if isinstance(item, str):
             if item not in PLANTS:
                 raise ValueError(f"plants must be names in {sorted(PLANTS)}, got {item!r}")
-            item = PLANTS[item]()
-        if not isinstance(item, Benchmark):
+            bench = PLANTS[item]()
+        elif isinstance(item, Benchmark):
+            bench = item
+        else:
             raise TypeError(f"plants must be names or Benchmark objects, got {item!r}")
-        if item.name in benches:
-            raise ValueError(f"two plants are named {item.name!r}; compare them in two calls")
-        benches[item.name] = item
+        if bench.name in benches:
+            raise ValueError(f"two plants are named {bench.name!r}; compare them in two calls")
+        benches[bench.name] = bench
+    if not default:
+        for controller in controllers:
+            for bench in benches.values():
+                bench._reference_order(CONTROLLERS[controller], controller)
     filters = {"own": None} if filters is None else dict(filters)
     if not filters:
         raise ValueError("filters must name at least one filter (None: the controller's own)")
+    for label, factory in filters.items():
+        if isinstance(factory, Mapping):
+            missing = [b for b in benches if b not in factory]
+            if missing:
+                raise ValueError(f"filters[{label!r}] has no factory for the plants {missing}")
+        for plant_name, f in factory.items() if isinstance(factory, Mapping) else [(None, factory)]:
+            where = f"filters[{label!r}]" + ("" if plant_name is None else f"[{plant_name!r}]")
+            if f is None:
+                continue
+            if isinstance(f, ct.InputOutputSystem) or not callable(f):
+                raise TypeError(
+                    f"{where} must be a factory filter(i) -> block (as fb.command_filter, or "
+                    f"functools.partial of it), None, or a mapping plant name -> factory; "
+                    f"got {f!r}"
+                )
     gains = dict(gains or {})
     for controller, given in gains.items():
         if controller not in controllers:
             raise ValueError(f"gains names {controller!r}, which is not among {controllers}")
         if isinstance(given, str):
+            lenders = [b.name for b in benches.values() if given not in b.gains]
+            if lenders:
+                raise ValueError(
+                    f"gains[{controller!r}] = {given!r} borrows presets that "
+                    f"{', '.join(lenders)} do(es) not have (they have presets for "
+                    f"{sorted({c for b in benches.values() for c in b.gains})})"
+                )
             continue
+        if not isinstance(given, Mapping):
+            raise TypeError(
+                f"gains[{controller!r}] must be a mapping plant name -> gains or the name of a "
+                f"controller whose presets it borrows, got {given!r}"
+            )
         stray = [p for p in given if p not in benches and p not in PLANTS]
         if stray:
             raise ValueError(
                 f"gains[{controller!r}] must be keyed by plant names {sorted(PLANTS)} (or the "
                 f"name of a controller whose presets it borrows), got {stray}"
             )
+        for plant_name, plant_gains in given.items():
+            if not isinstance(plant_gains, Mapping):
+                raise TypeError(
+                    f"gains[{controller!r}][{plant_name!r}] must be a mapping of the "
+                    f"factory's keywords (K=..., tau=...), got {plant_gains!r}"
+                )
+    if horizon is not None:
+        horizon = _positive("horizon", horizon)
+        if metrics is None:
+            short = [b.name for b in benches.values() if horizon <= b.transient]
+            if short:
+                raise ValueError(
+                    f"horizon must exceed the transient the default metrics skip; "
+                    f"{horizon:g} does not for {short}"
+                )
+    _check_simulate_kwargs(simulate_kwargs)
     runs = []
     for name, bench in benches.items():
         for controller in controllers:

@@ -258,6 +258,27 @@ def _interactive() -> bool:
     return "ipykernel" in sys.modules or sys.stderr.isatty()
 
 
+def _check_simulate_kwargs(simulate_kwargs: Mapping) -> None:
+    """Refuse, before any run, a keyword that `simulate` does not take (or that a run sets)."""
+    import inspect
+
+    from .simulation import simulate
+
+    taken = [
+        name
+        for name, p in inspect.signature(simulate).parameters.items()
+        if p.kind is p.KEYWORD_ONLY
+    ]
+    for key in simulate_kwargs:
+        if key not in taken:
+            close = difflib.get_close_matches(key, taken, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise TypeError(
+                f"{key!r} is not a keyword of fb.simulate that a sweep passes on{hint}; "
+                f"those are {taken} (each run sets params and x0)"
+            )
+
+
 def sweep(
     example,
     runs: Iterable[Mapping],
@@ -307,6 +328,7 @@ def sweep(
 
     tqdm = _progress_bar()
 
+    _check_simulate_kwargs(simulate_kwargs)
     runs = list(runs)
     _check_keys(example, runs)
     runs = [dict(r) for r in runs]

@@ -6,7 +6,7 @@ physical variables, and compared with ``plant.dynamics`` at random states
 the identity, in the order ``Benchmark.states`` gives). The presets must keep
 max |e| after their transient under 5 % of the reference's amplitude, under
 FTDSC, DSC, command-filtered backstepping and backstepping, with the physical
-limits in the loop; they measured at most 2.2 % (Moore-Greitzer, DSC), see
+limits in the loop; they measured at most 2.2 % (Moore-Greitzer, CFB), see
 ``benchmarks/plants.py``. `plants.compare` puts them, and any controller
 registered besides, into one sweep.
 """
@@ -194,8 +194,8 @@ def test_the_presets_stay_where_the_models_hold(responses):
         bench, resp = responses["ship_course", controller]
         rudder = resp.signal("x3")
         assert np.abs(rudder).max() <= bench.params["delta_max"] * (1 + 1e-6)
-        rate = np.diff(rudder) / np.diff(resp.time)  # delta' <= 10 deg/s, within a step's error
-        assert np.abs(rate).max() <= bench.params["delta_rate_max"] * 1.01
+        rate = (resp.signal("u_plant") - rudder) / bench.params["T_E"]  # the servo's delta'
+        assert np.abs(rate).max() <= bench.params["delta_rate_max"] * (1 + 1e-6)
         assert np.abs(resp.signal("u_plant")).max() <= bench.params["delta_max"] * (1 + 1e-9)
 
 
@@ -262,8 +262,9 @@ def test_compare_runs_a_registered_controller_next_to_the_presets(monkeypatch):
         progress=False,
     )
     # the default: every registry entry that reads a reference, FTS (a regulator) left out
-    expected = [c for c in fb.CONTROLLERS if c != "fts"]
+    expected = [c for c, spec in fb.CONTROLLERS.items() if spec.reference_order(2) is not None]
     assert list(table["controller"].unique()) == expected and "dsc_copy" in expected
+    assert "fts" not in expected and "ftdsc" in expected
     assert list(table.columns[:3]) == ["plant", "controller", "filter"]
     assert (table["filter"] == "own").all()
     by = table.set_index(["plant", "controller"])
@@ -290,23 +291,20 @@ def test_compare_swaps_the_filters_where_the_factory_takes_them():
     table = plants.compare(
         ["dsc", "cfb", "backstepping"],
         ["moore_greitzer"],
-        filters={"own": None, "command": per_plant, "pendulum only": {"inverted_pendulum": None}},
+        filters={"own": None, "command": per_plant},
         progress=False,
     )
     rows = table[["controller", "filter"]].values.tolist()
     assert rows == [
         ["dsc", "own"],
         ["dsc", "command"],
-        ["dsc", "pendulum only"],
         ["cfb", "own"],
         ["cfb", "command"],
-        ["cfb", "pendulum only"],
         ["backstepping", "own"],  # no filter to swap: once
     ]
     by = table.set_index(["controller", "filter"])
     assert by.loc[("dsc", "command"), "error"] == ""  # tau left out for the command filter
     assert by.loc[("dsc", "command"), "max_error"] != by.loc[("dsc", "own"), "max_error"]
-    assert "no factory for moore_greitzer" in by.loc[("dsc", "pendulum only"), "error"]
     # CFB's own filters are command filters; the swapped one has the same omega, default zeta
     assert by.loc[("cfb", "command"), "max_error"] == by.loc[("cfb", "own"), "max_error"]
 
@@ -322,6 +320,77 @@ def test_compare_refuses_what_names_nothing():
         plants.compare(["dsc"], gains={"ftdsc": "dsc"})
     with pytest.raises(ValueError, match="keyed by plant names"):
         plants.compare(["dsc"], gains={"dsc": {"K": [1.0, 2.0]}})
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "match"),
+    [
+        ({"controllers": []}, ValueError, "at least one controller"),
+        ({"controllers": ["dsc", "dsc"]}, ValueError, "distinct"),
+        ({"plants": []}, ValueError, "at least one plant"),
+        ({"plants": [3]}, TypeError, "names or Benchmark objects"),
+        ({"controllers": ["fts"]}, ValueError, "'fts' regulates to the origin"),
+        ({"filters": {"own": "command"}}, TypeError, r"filters\['own'\] must be a factory"),
+        (
+            {"filters": {"cmd": fb.command_filter(2)}},
+            TypeError,
+            r"filters\['cmd'\] must be a factory",
+        ),
+        ({"filters": {"cmd": {"ship_course": None}}}, ValueError, "no factory for the plants"),
+        ({"gains": {"dsc": 3.0}}, TypeError, r"gains\['dsc'\] must be a mapping"),
+        (
+            {"gains": {"dsc": {"moore_greitzer": [1, 2]}}},
+            TypeError,
+            r"gains\['dsc'\]\['moore_greitzer'\] must be a mapping",
+        ),
+        ({"gains": {"dsc": "dscc"}}, ValueError, "borrows presets that moore_greitzer"),
+        ({"horizon": 0.0}, ValueError, "horizon must be positive"),
+        ({"horizon": 5.0}, ValueError, "horizon must exceed the transient"),
+        ({"filter": None}, TypeError, "'filter' is not a keyword of fb.simulate"),
+        ({"atoll": 1e-6}, TypeError, "did you mean 'atol'"),
+    ],
+)
+def test_compare_refuses_bad_arguments_before_any_run(kwargs, error, match):
+    kwargs = {"controllers": ["dsc"], "plants": ["moore_greitzer"], **kwargs}
+    with pytest.raises(error, match=match):
+        plants.compare(progress=False, **kwargs)
+
+
+def test_compare_takes_a_lone_benchmark_and_a_partial_override():
+    bench = plants.moore_greitzer()
+    K = [2.0, 3.0]
+    table = plants.compare(
+        ["dsc"], bench, gains={"dsc": {"moore_greitzer": {"K": K}}}, progress=False
+    )
+    assert table["error"].tolist() == [""]
+    # the override keeps the preset's tau: the same run as example() with K alone
+    alone = fb.tracking_metrics(bench.example("dsc", gains={"K": K}).simulate(), transient=10.0)
+    assert table["max_error"].iloc[0] == alone["max_error"]
+    preset = fb.tracking_metrics(bench.example("dsc").simulate(), transient=10.0)
+    assert alone["max_error"] != preset["max_error"]
+
+
+def test_a_filter_given_as_gains_replaces_the_presets_own():
+    bench = plants.moore_greitzer()
+    command = functools.partial(fb.command_filter, omega=100.0)
+    ex = bench.example("dsc", gains={"filter": command})
+    assert all(f"tau{i}" not in ex.loop.params for i in range(2, bench.order + 1))
+    assert "omega2" in ex.loop.params
+    table = plants.compare(
+        ["dsc"],
+        ["moore_greitzer"],
+        gains={"dsc": {"moore_greitzer": {"filter": command}}},
+        progress=False,
+    )
+    via_filters = plants.compare(
+        ["dsc"], ["moore_greitzer"], filters={"command": command}, progress=False
+    )
+    assert table["error"].tolist() == [""]
+    assert table["max_error"].iloc[0] == via_filters["max_error"].iloc[0]
+    assert (
+        table["max_error"].iloc[0]
+        == fb.tracking_metrics(ex.simulate(), transient=10.0)["max_error"]
+    )
 
 
 def test_compare_runs_a_registered_controller_on_a_fresh_process(monkeypatch):

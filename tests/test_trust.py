@@ -213,6 +213,22 @@ def test_a_blocks_budget_hint_replaces_the_default(ex42, monkeypatch):
 # ------------------------------------------------------------------ sweeps
 
 
+def test_a_misspelt_simulate_keyword_is_refused_before_anything_runs(ex42):
+    calls = []
+
+    def metric(resp):
+        calls.append(1)
+        return SHORT(resp)
+
+    with pytest.raises(TypeError, match=r"'rtl' is not a keyword .* \(did you mean 'rtol'\?\)"):
+        fb.sweep(ex42, [{"tau2": 0.01}], metrics=metric, progress=False, rtl=1e-8)
+    with pytest.raises(TypeError, match="'params' is not a keyword"):  # each run sets them
+        fb.sweep(ex42, [{"tau2": 0.01}], metrics=metric, progress=False, params={"K1": 1.0})
+    assert calls == []
+    table = fb.sweep(ex42, [{"tau2": 0.01}], metrics=metric, progress=False, rtol=1e-8)
+    assert table["error"].tolist() == [""] and calls == [1]
+
+
 def test_a_misspelt_run_key_is_refused_before_anything_runs(ex42):
     calls = []
 
