@@ -223,7 +223,7 @@ class Benchmark:
             Gains over the preset ones (keywords of the controller's
             factory, ``filter=`` included for the controllers that take it;
             with ``filter=`` the preset's keywords of the controller's own
-            filters, `FILTER_KEYWORDS`, are left out).
+            filters (``tau``, ``omega``, ``zeta``) are left out).
             For a controller without a preset on this plant, ``gains={}``
             runs its factory's defaults, which need not suit the plant.
         limits : bool, optional
