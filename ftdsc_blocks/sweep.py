@@ -316,6 +316,16 @@ def sweep(
         `SimulationError` message) and, for failed runs, ``failed_at``.
         The same runs give the same table on every executor.
 
+    Raises
+    ------
+    ValueError
+        Before any run, for a run key that is neither a parameter of the
+        loop, nor ``x0``, nor a key the factory reads.
+    TypeError
+        Before any run, for a keyword that `simulate` does not take here, a
+        run that is not a dict, or an example that is neither an
+        `~ftdsc_blocks.paper.Example` nor a factory.
+
     Examples
     --------
     >>> import ftdsc_blocks as fb
