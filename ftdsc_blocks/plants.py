@@ -1151,9 +1151,9 @@ def compare(
             lenders = [b.name for b in benches.values() if given not in b.gains]
             if lenders:
                 raise ValueError(
-                    f"gains[{controller!r}] = {given!r} borrows presets that "
-                    f"{', '.join(lenders)} do(es) not have (they have presets for "
-                    f"{sorted({c for b in benches.values() for c in b.gains})})"
+                    f"gains[{controller!r}] = {given!r} borrows presets that the plants "
+                    f"{lenders} do not have; theirs are for "
+                    f"{sorted({c for b in benches.values() for c in b.gains})}"
                 )
             continue
         if not isinstance(given, Mapping):

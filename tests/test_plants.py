@@ -343,7 +343,11 @@ def test_compare_refuses_what_names_nothing():
             TypeError,
             r"gains\['dsc'\]\['moore_greitzer'\] must be a mapping",
         ),
-        ({"gains": {"dsc": "dscc"}}, ValueError, "borrows presets that moore_greitzer"),
+        (
+            {"gains": {"dsc": "dscc"}},
+            ValueError,
+            "borrows presets that the plants \\['moore_greitzer'\\]",
+        ),
         ({"horizon": 0.0}, ValueError, "horizon must be positive"),
         ({"horizon": 5.0}, ValueError, "horizon must exceed the transient"),
         ({"filter": None}, TypeError, "'filter' is not a keyword of fb.simulate"),
