@@ -1125,6 +1125,9 @@ def compare(
         for controller in controllers:
             for bench in benches.values():
                 bench._reference_order(CONTROLLERS[controller], controller)
+    for what, value in (("filters", filters), ("gains", gains)):
+        if value is not None and not isinstance(value, Mapping):
+            raise TypeError(f"{what} must be a mapping (a dict), got {value!r}")
     filters = {"own": None} if filters is None else dict(filters)
     if not filters:
         raise ValueError("filters must name at least one filter (None: the controller's own)")

@@ -330,6 +330,8 @@ def test_compare_refuses_what_names_nothing():
         ({"plants": []}, ValueError, "at least one plant"),
         ({"plants": [3]}, TypeError, "names or Benchmark objects"),
         ({"controllers": ["fts"]}, ValueError, "'fts' regulates to the origin"),
+        ({"filters": [fb.command_filter]}, TypeError, "filters must be a mapping"),
+        ({"gains": ["dsc"]}, TypeError, "gains must be a mapping"),
         ({"filters": {"own": "command"}}, TypeError, r"filters\['own'\] must be a factory"),
         (
             {"filters": {"cmd": fb.command_filter(2)}},
