@@ -42,6 +42,26 @@ class Flat(NamedTuple):
     x0: Callable  # x0(plant) -> list, the full initial state
 
 
+def _ex41(law: Callable, x0: Callable) -> Flat:
+    """Example 4.1's plant closed by ``law(t, x1, x2, x3, x2d, x3d) -> (u, x2d', x3d', e)``."""
+    sin = math.sin
+
+    def rhs(t, x):
+        x1, x2, x3, x2d, x3d = x.tolist()
+        u, x2d_dot, x3d_dot, _ = law(t, x1, x2, x3, x2d, x3d)
+        return [x2 + x1 * x1 * sin(x1), x3, u, x2d_dot, x3d_dot]
+
+    def outputs(times, y):
+        us, es = [], []
+        for t, (x1, x2, x3, x2d, x3d) in zip(times.tolist(), y.T.tolist()):
+            u, _, _, e = law(t, x1, x2, x3, x2d, x3d)
+            us.append(u)
+            es.append(e)
+        return us, es
+
+    return Flat(rhs, outputs, x0)
+
+
 def ex41_ftdsc(K=(20.0, 30.0, 30.0), gamma=(5.0, 5.0, 5.0), alpha=0.7, tau=0.01) -> Flat:
     """Example 4.1 under FTDSC: x1' = x2 + x1² sin x1, x2' = x3, x3' = u; x1d = sin(2πt).
 
@@ -64,19 +84,6 @@ def ex41_ftdsc(K=(20.0, 30.0, 30.0), gamma=(5.0, 5.0, 5.0), alpha=0.7, tau=0.01)
         u = -K3 * copysign(abs(s3) ** a, s3) - g3 * s3 + x3d_dot
         return u, x2d_dot, x3d_dot, s1
 
-    def rhs(t, x):
-        x1, x2, x3, x2d, x3d = x.tolist()
-        u, x2d_dot, x3d_dot, _ = law(t, x1, x2, x3, x2d, x3d)
-        return [x2 + x1 * x1 * sin(x1), x3, u, x2d_dot, x3d_dot]
-
-    def outputs(times, y):
-        us, es = [], []
-        for t, (x1, x2, x3, x2d, x3d) in zip(times.tolist(), y.T.tolist()):
-            u, _, _, e = law(t, x1, x2, x3, x2d, x3d)
-            us.append(u)
-            es.append(e)
-        return us, es
-
     def x0(plant):
         x1, x2, x3 = plant
         s1 = x1  # x1d(0) = 0, x1d'(0) = 2π
@@ -85,7 +92,7 @@ def ex41_ftdsc(K=(20.0, 30.0, 30.0), gamma=(5.0, 5.0, 5.0), alpha=0.7, tau=0.01)
         x3d = -K2 * copysign(abs(s2) ** a, s2) - g2 * s2
         return [x1, x2, x3, x2d, x3d]
 
-    return Flat(rhs, outputs, x0)
+    return _ex41(law, x0)
 
 
 def ex41_dsc(K=(40.0, 40.0, 60.0), tau=0.01) -> Flat:
@@ -102,26 +109,13 @@ def ex41_dsc(K=(40.0, 40.0, 60.0), tau=0.01) -> Flat:
         u = -K3 * (x3 - x3d) + x3d_dot
         return u, x2d_dot, x3d_dot, s1
 
-    def rhs(t, x):
-        x1, x2, x3, x2d, x3d = x.tolist()
-        u, x2d_dot, x3d_dot, _ = law(t, x1, x2, x3, x2d, x3d)
-        return [x2 + x1 * x1 * sin(x1), x3, u, x2d_dot, x3d_dot]
-
-    def outputs(times, y):
-        us, es = [], []
-        for t, (x1, x2, x3, x2d, x3d) in zip(times.tolist(), y.T.tolist()):
-            u, _, _, e = law(t, x1, x2, x3, x2d, x3d)
-            us.append(u)
-            es.append(e)
-        return us, es
-
     def x0(plant):
         x1, x2, x3 = plant
         x2d = -K1 * x1 + w
         x3d = -K2 * (x2 - x2d)
         return [x1, x2, x3, x2d, x3d]
 
-    return Flat(rhs, outputs, x0)
+    return _ex41(law, x0)
 
 
 def ex42_ftdsc(K=(1.0, 10.0), gamma=(1.0, 50.0), alpha=0.8, tau=0.01) -> Flat:
