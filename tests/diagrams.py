@@ -174,6 +174,26 @@ def user_block(updfcn, outfcn, feedthrough, declared, **kwargs):
     return ct.nlsys(updfcn, outfcn, **kwargs)
 
 
+def lagged(name, inp, out, tau, outfcn, declared, **kwargs):
+    """A user's block ``tau q' = u - q``, ``y = outfcn(t, q, u, p)``, declared (if at all) as
+    reading its input."""
+
+    def updfcn(t, x, u, p):
+        return (u - x) / tau
+
+    return user_block(
+        updfcn,
+        outfcn,
+        True,
+        declared,
+        inputs=[inp],
+        outputs=[out],
+        states=[f"{name}_q"],
+        name=name,
+        **kwargs,
+    )
+
+
 def saturation(name, inp, out, limit, declared=False):
     """Static ``y = clip(u, -limit, limit)``."""
     key = f"{name}_limit"
@@ -238,67 +258,30 @@ def lag_dead_zone_actuator(name, inp, out, tau, threshold=2.5, width=0.05, decla
     its output reads its input only while ``|v| > threshold``.
     """
 
-    def updfcn(t, x, u, p):
-        return (u - x) / tau
-
     def outfcn(t, x, u, p):
         q, v = x[0], u[0]
         bypass = v - np.clip(v, -threshold, threshold)  # exactly 0 while |v| <= threshold
         return np.array([q - np.clip(q, -width, width) + bypass])
 
-    return user_block(
-        updfcn,
-        outfcn,
-        True,
-        declared,
-        inputs=[inp],
-        outputs=[out],
-        states=[f"{name}_q"],
-        name=name,
-    )
+    return lagged(name, inp, out, tau, outfcn, declared)
 
 
 def switchable(name, inp, out, tau, declared=False, k="k"):
     """A lag whose parameter ``k`` (default 0) switches feedthrough on: ``y = q + k u``."""
 
-    def updfcn(t, x, u, p):
-        return (u - x) / tau
-
     def outfcn(t, x, u, p):
         return x + p[k] * u
 
-    return user_block(
-        updfcn,
-        outfcn,
-        True,
-        declared,
-        inputs=[inp],
-        outputs=[out],
-        states=[f"{name}_q"],
-        params={k: 0.0},
-        name=name,
-    )
+    return lagged(name, inp, out, tau, outfcn, declared, params={k: 0.0})
 
 
 def lead(name, inp, out, tau, a=0.4, declared=False):
     """A stateful block with feedthrough: ``tau q' = u - q``, ``y = (1 - a) q + a u``."""
 
-    def updfcn(t, x, u, p):
-        return (u - x) / tau
-
     def outfcn(t, x, u, p):
         return (1 - a) * x + a * u
 
-    return user_block(
-        updfcn,
-        outfcn,
-        True,
-        declared,
-        inputs=[inp],
-        outputs=[out],
-        states=[f"{name}_q"],
-        name=name,
-    )
+    return lagged(name, inp, out, tau, outfcn, declared)
 
 
 def mixer(name, inp, side, out, tau, declared=False):
