@@ -192,7 +192,7 @@ def _block(spec: _Siso, params: dict, name: str, recipe, cls=None) -> ActuatorBl
     return block
 
 
-def _name(name, default):
+def _name(name):
     if not isinstance(name, str) or not name.isidentifier():
         raise ValueError(f"name must be an identifier (it names the parameters), got {name!r}")
     return name
@@ -219,7 +219,7 @@ def saturation(limit: float, *, name: str = "saturation") -> ActuatorBlock:
     >>> fb.saturation(2.0).output(0.0, [], [5.0]).tolist()
     [2.0]
     """
-    name = _name(name, "saturation")
+    name = _name(name)
     recipe = (saturation, {"limit": limit})
     return _block(_Saturation(name), {"limit": (_positive, limit)}, name, recipe)
 
@@ -245,7 +245,7 @@ def dead_zone(width: float, *, name: str = "dead_zone") -> ActuatorBlock:
     >>> [float(fb.dead_zone(1.0).output(0.0, [], [v])[0]) for v in (-3.0, 0.5, 3.0)]
     [-2.0, 0.0, 2.0]
     """
-    name = _name(name, "dead_zone")
+    name = _name(name)
     recipe = (dead_zone, {"width": width})
     return _block(_DeadZone(name), {"width": (_nonnegative, width)}, name, recipe)
 
@@ -271,7 +271,7 @@ def quantizer(step: float, *, name: str = "quantizer") -> ActuatorBlock:
     >>> fb.quantizer(0.5).output(0.0, [], [1.3]).tolist()
     [1.5]
     """
-    name = _name(name, "quantizer")
+    name = _name(name)
     recipe = (quantizer, {"step": step})
     return _block(_Quantizer(name), {"step": (_positive, step)}, name, recipe)
 
@@ -297,7 +297,7 @@ def actuator_lag(tau: float, *, name: str = "actuator_lag") -> ActuatorBlock:
     >>> fb.actuator_lag(0.02).dynamics(0.0, [0.0], [1.0]).tolist()
     [50.0]
     """
-    name = _name(name, "actuator_lag")
+    name = _name(name)
     recipe = (actuator_lag, {"tau": tau})
     return _block(_Lag(name), {"tau": (_positive, tau)}, name, recipe)
 
@@ -328,7 +328,7 @@ def rate_limit(
     >>> fb.rate_limit(10.0).dynamics(0.0, [0.0], [1.0]).tolist()   # capped at the rate
     [10.0]
     """
-    name = _name(name, "rate_limit")
+    name = _name(name)
     params = {"rate": (_positive, rate), "time_constant": (_positive, time_constant)}
     recipe = (rate_limit, {"rate": rate, "time_constant": time_constant})
     return _block(_RateLimit(name), params, name, recipe)
@@ -387,7 +387,7 @@ def input_delay(delay: float, *, order: int = 3, name: str = "input_delay") -> I
     """
     import control as ct
 
-    name = _name(name, "input_delay")
+    name = _name(name)
     delay = _nonnegative("delay", delay)
     order = _integer("order", order, minimum=1)
     if delay == 0:
@@ -448,7 +448,7 @@ def measurement_noise(
     >>> round(float(np.std(n)) * 1e3, 2)
     1.0
     """
-    name = _name(name, "noise")
+    name = _name(name)
     std = _nonnegative("std", std)
     bandwidth = _positive("bandwidth", bandwidth)
     components = _integer("components", components, minimum=1)
