@@ -1082,7 +1082,7 @@ def compare(
     backstepping     own    True
     >>> del fb.CONTROLLERS["my_dsc"]
     """
-    from .sweep import _check_simulate_kwargs, sweep
+    from .sweep import sweep
 
     if controllers is None:
         controllers = list(CONTROLLERS)
@@ -1185,7 +1185,6 @@ def compare(
                     f"horizon must exceed the transient the default metrics skip; "
                     f"{horizon:g} does not for {short}"
                 )
-    _check_simulate_kwargs(simulate_kwargs)
     runs = []
     for name, bench in benches.items():
         for controller in controllers:
