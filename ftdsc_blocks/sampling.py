@@ -36,6 +36,7 @@ import control as ct
 from . import _pc
 from ._checks import _integer, _positive
 from .engine.ir import SampledBlock
+from .engine.structure import DiagramError
 
 FILTERS = ("exact", "euler")
 
@@ -71,6 +72,162 @@ class SampledController(SampledBlock, ct.NonlinearIOSystem):
     controller: ct.InputOutputSystem
     filters: str
     delay: int
+
+    def next_k(self, x: list, rates: list, steps: dict, period, label: str) -> list:
+        """The trees of its controller's states at sample k+1, from those at sample k.
+
+        Parameters
+        ----------
+        x : list
+            The trees of the controller's states at sample k.
+        rates : list
+            The trees of their derivatives with the inputs of t_k.
+        steps : dict
+            ``{j: {filters: tree}}``: the one-period forms the controller's
+            blocks describe (the library's filters have an ``"exact"`` and an
+            ``"euler"`` form).
+        period : Node
+            The tree of the period h.
+        label : str
+            The block's name in the diagram (for the error).
+
+        Returns
+        -------
+        list
+            One tree per controller state: its form for ``filters``, or
+            x + h f(x, u) where there is none and ``filters="euler"``.
+
+        Raises
+        ------
+        DiagramError
+            With ``filters="exact"``, a state without an exact form.
+
+        Examples
+        --------
+        >>> import ftdsc_blocks as fb
+        >>> from ftdsc_blocks._expr import Var, emit
+        >>> ctrl = fb.sampled(fb.dsc_controller(fb.StrictFeedbackModel(order=2)), 0.01,
+        ...                   filters="euler")
+        >>> (form,) = ctrl.next_k([Var("z")], [Var("dz")], {}, Var("h"), "ctrl")
+        >>> emit(form, "py")
+        'z + h * dz'
+        """
+        forms = []
+        for j in range(self.layout.n):
+            form = steps.get(j, {}).get(self.filters)
+            if form is None:
+                if self.filters == "exact":
+                    raise DiagramError(
+                        f"sampled controller {label!r}: its state "
+                        f"{self.controller.state_labels[j]!r} has no exact one-period form "
+                        "(only the library's first-order filters have one); use filters='euler'"
+                    )
+                form = x[j] + period * rates[j]
+            forms.append(form)
+        return forms
+
+    def output_k(self, state: list) -> list:
+        """The trees of its outputs on [t_k, t_{k+1}): the values it holds.
+
+        Parameters
+        ----------
+        state : list
+            The trees of its states (``layout.span`` of them).
+
+        Returns
+        -------
+        list
+            One tree per output.
+
+        Examples
+        --------
+        >>> import ftdsc_blocks as fb
+        >>> from ftdsc_blocks._expr import Var
+        >>> ctrl = fb.sampled(fb.dsc_controller(fb.StrictFeedbackModel(order=2)), 0.01)
+        >>> state = [Var(f"s{j}") for j in range(ctrl.layout.span)]
+        >>> [v.name for v in ctrl.output_k(state)] == [f"s{2 * ctrl.layout.n + i}"
+        ...                                           for i in range(ctrl.noutputs)]
+        True
+        """
+        return [state[self.layout.held(i)] for i in range(self.layout.m)]
+
+    def sample_states(self, state: list, first: bool) -> list:
+        """The trees of its controller's states at sample k, read just before t_k.
+
+        Parameters
+        ----------
+        state : list
+            The trees of its states just before t_k.
+        first : bool
+            Whether t_k is the first instant (then they are the initial ones).
+
+        Returns
+        -------
+        list
+            One tree per controller state: at the first instant its current
+            value, after it the value computed for sample k at t_{k-1}.
+
+        Examples
+        --------
+        >>> import ftdsc_blocks as fb
+        >>> from ftdsc_blocks._expr import Var
+        >>> ctrl = fb.sampled(fb.dsc_controller(fb.StrictFeedbackModel(order=2)), 0.01)
+        >>> state = [Var(f"s{j}") for j in range(ctrl.layout.span)]
+        >>> [v.name for v in ctrl.sample_states(state, first=False)]  # its one filter
+        ['s1']
+        """
+        lay = self.layout
+        return state[: lay.n] if first else [state[lay.next(j)] for j in range(lay.n)]
+
+    def jump(self, state: list, xk: list, nexts: list, y: list) -> list:
+        """The trees of its states just after the sampling instant t_k.
+
+        The controller's states become those of sample k, their next slots
+        the forms for sample k+1, and the outputs computed at t_k are held
+        (``delay = 0``) or enter the delay line, whose oldest stage is held.
+
+        Parameters
+        ----------
+        state : list
+            The trees of its states just before t_k.
+        xk : list
+            Its controller's states at sample k (`sample_states`).
+        nexts : list
+            Their trees at sample k+1 (`next_k`, evaluated with ``xk``).
+        y : list
+            The trees of the controller's outputs at t_k.
+
+        Returns
+        -------
+        list
+            One tree per state of the block.
+
+        Examples
+        --------
+        >>> import ftdsc_blocks as fb
+        >>> from ftdsc_blocks._expr import Var
+        >>> model = fb.StrictFeedbackModel(order=1)
+        >>> ctrl = fb.sampled(fb.backstepping_controller(model), 0.01, delay=2)
+        >>> lay = ctrl.layout
+        >>> ctrl.output_labels, (lay.n, lay.m, lay.span)  # no states, two outputs held
+        (['u', 'z1'], (0, 2, 6))
+        >>> state = [Var(v) for v in ("u_held", "z_held", "u_1", "z_1", "u_2", "z_2")]
+        >>> [v.name for v in ctrl.jump(state, [], [], [Var("u_k"), Var("z_k")])]
+        ['u_2', 'z_2', 'u_k', 'z_k', 'u_1', 'z_1']
+        """
+        lay, d = self.layout, self.delay
+        new = list(state)
+        for j in range(lay.n):
+            new[j], new[lay.next(j)] = xk[j], nexts[j]
+        for i in range(lay.m):
+            if d == 0:
+                new[lay.held(i)] = y[i]
+                continue
+            new[lay.held(i)] = state[lay.waiting(d, i)]  # the oldest output waiting
+            for r in range(d, 1, -1):
+                new[lay.waiting(r, i)] = state[lay.waiting(r - 1, i)]
+            new[lay.waiting(1, i)] = y[i]
+        return new
 
 
 class _NotContinuous:

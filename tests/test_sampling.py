@@ -200,3 +200,61 @@ def test_max_sampling_period_finds_where_the_bound_breaks():
     assert study.largest in (1e-3, 4e-3)
     assert (rows.loc[4e-3, "max_error"] <= 0.05) == (study.largest == 4e-3)
     assert len(study.plot()) == 2
+
+
+def _value(tree, names):
+    from ftdsc_blocks._expr import emit
+
+    return eval(emit(tree, "py"), {"math": math, "exp": math.exp}, names)
+
+
+@pytest.mark.parametrize("delay", [0, 1, 3])
+def test_the_sampled_block_describes_its_instant_as_the_definition_says(delay):
+    """`jump`, `sample_states`, `output_k` and `next_k` against the definition, on numbers.
+
+    Just after t_k: the filters hold their sample-k values and the forms for
+    k+1; the outputs computed at t_k are held (delay 0) or enter the delay
+    line, whose oldest stage is held; before t_{k+1} the block outputs what it
+    holds. These trees are what the engine inlines and `export_c` prints.
+    """
+    from ftdsc_blocks._expr import Const, Var
+
+    model = fb.paper.example_41_model()
+    ctrl = fb.sampled(fb.dsc_controller(model, tau=TAU), 0.01, delay=delay)
+    lay = ctrl.layout
+    rng = np.random.default_rng(delay)
+    before = rng.normal(size=lay.span)
+    state = [Const(float(v)) for v in before]
+    xk = ctrl.sample_states(state, first=False)
+    assert [_value(v, {}) for v in xk] == [before[lay.n + j] for j in range(lay.n)]
+    assert [_value(v, {}) for v in ctrl.sample_states(state, first=True)] == list(before[: lay.n])
+    y = [Const(float(v)) for v in rng.normal(size=lay.m)]
+    nexts = [Const(float(v)) for v in rng.normal(size=lay.n)]
+    after = [_value(v, {}) for v in ctrl.jump(state, xk, nexts, y)]
+    held_by_hand = list(before[2 * lay.n : 2 * lay.n + lay.m])
+    line = [
+        list(before[2 * lay.n + lay.m * r : 2 * lay.n + lay.m * (r + 1)])
+        for r in range(1, delay + 1)
+    ]
+    ys = [_value(v, {}) for v in y]
+    if delay == 0:
+        held_by_hand, line_after = ys, []
+    else:
+        held_by_hand, line_after = line[-1], [ys, *line[:-1]]
+    expected = [_value(v, {}) for v in xk] + [_value(v, {}) for v in nexts] + held_by_hand
+    expected += [v for stage in line_after for v in stage]
+    assert after == expected
+    held = [_value(v, {}) for v in ctrl.output_k([Const(v) for v in after])]
+    assert held == held_by_hand
+    # the filters' one-period forms: exact, and Euler where asked for
+    x, xbar, h = Var("x"), Var("xbar"), Var("h")
+    rates = [(xbar - x) * Const(1.0 / TAU)] * lay.n
+    exact = {j: {"exact": x + (xbar - x) * Const(0.5), "euler": x} for j in range(lay.n)}
+    names = {"x": 0.3, "xbar": 1.1, "h": 0.01}
+    forms = ctrl.next_k([x] * lay.n, rates, exact, h, "dsc")
+    assert [_value(f, names) for f in forms] == [0.3 + 0.8 * 0.5] * lay.n
+    euler = fb.sampled(fb.dsc_controller(model, tau=TAU), 0.01, filters="euler")
+    forms = euler.next_k([x] * lay.n, rates, {}, h, "dsc")
+    assert [_value(f, names) for f in forms] == pytest.approx([0.3 + 0.01 * 0.8 / TAU] * lay.n)
+    with pytest.raises(fb.engine.DiagramError, match="no exact one-period form"):
+        ctrl.next_k([x] * lay.n, rates, {}, h, "dsc")

@@ -144,7 +144,11 @@ class SampledBlock:
     """What the engine reads of a sampled controller (`ftdsc_blocks.SampledController` is one).
 
     ``controller`` is the continuous block, ``filters`` and ``delay`` the
-    discretisation; `layout` places its states.
+    discretisation; `layout` places its states. The block describes what it
+    does as expression trees over the trees it is given: the engine lowers
+    its controller, hands it the controller's outputs, derivatives and
+    one-period forms, and inlines what it returns (`next_k`, `output_k`,
+    `sample_states`, `jump`); `ftdsc_blocks.export_c` prints the same trees.
     """
 
     controller: Any
@@ -157,6 +161,22 @@ class SampledBlock:
         """Where its states are (`SampledLayout`)."""
         return SampledLayout(self.controller.nstates, self.noutputs, self.delay)
 
+    def next_k(self, x: list, rates: list, steps: dict, period: ex.Node, label: str) -> list:
+        """The trees of its controller's states at sample k+1 (see `ftdsc_blocks.sampled`)."""
+        raise NotImplementedError
+
+    def output_k(self, state: list) -> list:
+        """The trees of its outputs between two instants, from its states."""
+        raise NotImplementedError
+
+    def sample_states(self, state: list, first: bool) -> list:
+        """Its controller's states at sample k, from its states just before t_k."""
+        raise NotImplementedError
+
+    def jump(self, state: list, xk: list, nexts: list, y: list) -> list:
+        """Its states just after a sampling instant t_k."""
+        raise NotImplementedError
+
 
 @dataclass
 class Sampler:
@@ -164,7 +184,8 @@ class Sampler:
 
     ``leaf`` is its block, ``x0`` the offset of its states (placed by
     ``layout``); ``next`` the trees of its states one period on, ``y`` of its
-    outputs, both in the program's names.
+    outputs, both in the program's names; ``block`` the sampled controller,
+    which says what happens at an instant (`SampledBlock.jump`).
     """
 
     leaf: int
@@ -172,6 +193,7 @@ class Sampler:
     layout: SampledLayout
     next: list
     y: list
+    block: SampledBlock
 
     @property
     def span(self) -> range:

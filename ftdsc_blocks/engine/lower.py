@@ -180,69 +180,74 @@ class Program:
         rates = self.deriv[x0 : x0 + n_c]
         for j in range(x0, x0 + layout.span):
             self.deriv[j] = ex.Const(0.0)
-        forms = []
-        for j in range(n_c):
-            form = self._steps.get(x0 + j, {}).get(s.filters)
-            if form is None:
-                if s.filters == "exact":
-                    raise DiagramError(
-                        f"sampled controller {leaf.label!r}: its state "
-                        f"{s.controller.state_labels[j]!r} has no exact one-period form "
-                        "(only the library's first-order filters have one); use filters='euler'"
-                    )
-                form = ex.Var(f"x{x0 + j}") + period * rates[j]
-            forms.append(form)
-        self.samplers.append(Sampler(k, x0, layout, forms, inner))
+        steps = {j - x0: forms for j, forms in self._steps.items()}
+        x = [ex.Var(f"x{x0 + j}") for j in range(layout.span)]
+        forms = s.next_k(x[:n_c], rates, steps, period, leaf.label)
+        self.samplers.append(Sampler(k, x0, layout, forms, inner, s))
         frozen = CallSlot("Z", -1, SlotKind.FROZEN)
         if frozen not in self.call_slots:
             self.call_slots.append(frozen)
-        return [ex.Var(f"x{x0 + layout.held(i)}") for i in range(layout.m)]
+        return s.output_k(x)
 
     def _leaf(self, leaf: Leaf, u: list) -> list:
-        s, k, x0 = leaf.sys, leaf.index, leaf.x0
-        x = [ex.Var(f"x{x0 + j}") for j in range(s.nstates)]
+        """One block's outputs: inlined, written out as sums, or called."""
+        x = [ex.Var(f"x{leaf.x0 + j}") for j in range(leaf.sys.nstates)]
         if leaf.kind == "lib":
-            loose = [
-                gap
-                for v in u
-                if isinstance(v, ex.Var)
-                for gap in [self.undriven.get(v.name)]
-                if gap
-            ]
-            if loose:
-                where = ", ".join(f"input {name!r} of block {block!r}" for block, name in loose)
-                raise DiagramError(
-                    f"{where}: nothing drives it (it reaches block {leaf.label!r}). Connect it "
-                    "(control.interconnect would run it silently at 0), or make it an input of "
-                    "the diagram (inplist=) and give its values with simulate(..., inputs=)"
-                )
-            spec = s.spec
-            params = {}
-            for name in spec.rules:
-                params[name] = ex.Var(f"P{k}_{name}")
-                self.param_slots.append((k, name))
-            for j in range(len(spec.callables())):
-                self.call_slots.append(CallSlot(f"O{k}_{j}", k, SlotKind.CALLABLE, j))
-            period = self._sampling[0] if self._sampling else None
-            b = spec.describe(f"b{k}_", u, x, params, f"O{k}_", period)
-            for name, value in b.lets:
-                self._define(name, value, k)
-            if self._sampling:
-                self._steps.update({x0 + j: forms for j, forms in b.steps.items()})
-            for j in range(s.nstates):
-                self.deriv[x0 + j] = self._define(f"d{x0 + j}", b.derivs[j], k)
-            for j, value in b.starts.items():
-                self.starts[x0 + j] = k
-                self.start_nodes[x0 + j] = value
-            return [self._define(f"y{k}_{m}", b.outputs[m], k) for m in range(s.noutputs)]
+            return self._library(leaf, u, x)
         if leaf.kind == "ss":
-            A, B, C, D = _pc.matrices(s)
-            for j in range(s.nstates):
-                self.deriv[x0 + j] = self._define(f"d{x0 + j}", _combination(A[j], x, B[j], u), k)
-            return [
-                self._define(f"y{k}_{m}", _combination(C[m], x, D[m], u), k)
-                for m in range(s.noutputs)
-            ]
+            return self._state_space(leaf, u, x)
+        return self._called(leaf, u, x)
+
+    def _refuse_loose(self, leaf: Leaf, u: list) -> None:
+        """Refuse a library block that an input nothing drives reaches."""
+        loose = [
+            gap for v in u if isinstance(v, ex.Var) for gap in [self.undriven.get(v.name)] if gap
+        ]
+        if loose:
+            where = ", ".join(f"input {name!r} of block {block!r}" for block, name in loose)
+            raise DiagramError(
+                f"{where}: nothing drives it (it reaches block {leaf.label!r}). Connect it "
+                "(control.interconnect would run it silently at 0), or make it an input of "
+                "the diagram (inplist=) and give its values with simulate(..., inputs=)"
+            )
+
+    def _library(self, leaf: Leaf, u: list, x: list) -> list:
+        """A library block: its `Spec`'s description inlined."""
+        self._refuse_loose(leaf, u)
+        s, k, x0 = leaf.sys, leaf.index, leaf.x0
+        spec = s.spec
+        params = {}
+        for name in spec.rules:
+            params[name] = ex.Var(f"P{k}_{name}")
+            self.param_slots.append((k, name))
+        for j in range(len(spec.callables())):
+            self.call_slots.append(CallSlot(f"O{k}_{j}", k, SlotKind.CALLABLE, j))
+        period = self._sampling[0] if self._sampling else None
+        b = spec.describe(f"b{k}_", u, x, params, f"O{k}_", period)
+        for name, value in b.lets:
+            self._define(name, value, k)
+        if self._sampling:
+            self._steps.update({x0 + j: forms for j, forms in b.steps.items()})
+        for j in range(s.nstates):
+            self.deriv[x0 + j] = self._define(f"d{x0 + j}", b.derivs[j], k)
+        for j, value in b.starts.items():
+            self.starts[x0 + j] = k
+            self.start_nodes[x0 + j] = value
+        return [self._define(f"y{k}_{m}", b.outputs[m], k) for m in range(s.noutputs)]
+
+    def _state_space(self, leaf: Leaf, u: list, x: list) -> list:
+        """A state-space block: its matrices written out as sums."""
+        s, k, x0 = leaf.sys, leaf.index, leaf.x0
+        A, B, C, D = _pc.matrices(s)
+        for j in range(s.nstates):
+            self.deriv[x0 + j] = self._define(f"d{x0 + j}", _combination(A[j], x, B[j], u), k)
+        return [
+            self._define(f"y{k}_{m}", _combination(C[m], x, D[m], u), k) for m in range(s.noutputs)
+        ]
+
+    def _called(self, leaf: Leaf, u: list, x: list) -> list:
+        """Any other block: a `Call` of its own update and output functions."""
+        s, k, x0 = leaf.sys, leaf.index, leaf.x0
         declared = s.feedthrough if isinstance(s, DeclaredSystem) else list(s.input_labels)
         read = [name in declared for name in s.input_labels]
         par = f"Q{k}"
@@ -295,29 +300,23 @@ def jump_program(prog: Program, n: int, first: bool) -> tuple[list, list]:
     """
     renames: dict[str, str] = {}
     stmts = []
+    before = {}
     for smp in prog.samplers:
-        x0, lay = smp.x0, smp.layout
-        for j in range(lay.n):
-            if not first:  # this sample's states are the ones computed at the last instant
-                renames[f"x{x0 + j}"] = f"c{x0 + j}"
-                stmts.append(Assign(f"c{x0 + j}", ex.Var(f"x{x0 + lay.next(j)}"), -1))
+        state = [ex.Var(f"x{j}") for j in smp.span]
+        xk = smp.block.sample_states(state, first)
+        for j, value in enumerate(xk):  # sample k's states, where they are not the current ones
+            if not (isinstance(value, ex.Var) and value.name == state[j].name):
+                renames[state[j].name] = f"c{smp.x0 + j}"
+                stmts.append(Assign(f"c{smp.x0 + j}", value, -1))
+        before[smp.leaf] = state, [ex.Var(renames.get(state[j].name, state[j].name))
+                                   for j in range(len(xk))]  # fmt: skip
     stmts = [rename_stmt(st, renames) for st in prog.stmts] + stmts
     roots: list = [ex.Var(f"x{j}") for j in range(n)]
     for smp in prog.samplers:
-        x0, lay = smp.x0, smp.layout
-        for j in range(lay.n):
-            roots[x0 + j] = ex.Var(renames.get(f"x{x0 + j}", f"x{x0 + j}"))
-            roots[x0 + lay.next(j)] = smp.next[j].rename(renames)
+        state, xk = before[smp.leaf]
+        nexts = [form.rename(renames) for form in smp.next]
         y = [r.rename(renames) for r in smp.y]
-        d = lay.delay
-        for i in range(lay.m):
-            if d == 0:
-                roots[x0 + lay.held(i)] = y[i]
-                continue
-            roots[x0 + lay.held(i)] = ex.Var(f"x{x0 + lay.waiting(d, i)}")  # the oldest waiting
-            for r in range(d, 1, -1):
-                roots[x0 + lay.waiting(r, i)] = ex.Var(f"x{x0 + lay.waiting(r - 1, i)}")
-            roots[x0 + lay.waiting(1, i)] = y[i]
+        roots[smp.x0 : smp.x0 + smp.layout.span] = smp.block.jump(state, xk, nexts, y)
     return stmts, roots
 
 
