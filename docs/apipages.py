@@ -124,6 +124,7 @@ MODULE_GROUPS: dict[str, str] = {
     f"{PACKAGE}.loop": "loops",
     f"{PACKAGE}.roles": "loops",
     f"{PACKAGE}.simulation": "loops",
+    f"{PACKAGE}.options": "loops",
     f"{PACKAGE}.engine": "loops",
     f"{PACKAGE}.engine.structure": "loops",
     f"{PACKAGE}.engine.ir": "loops",

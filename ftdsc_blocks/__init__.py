@@ -54,6 +54,7 @@ from .linearization import LinearizationError, linearize, operating_point
 from .loop import Loop, LoopRoles, closed_loop, initial_state
 from .metrics import settling_time, signal, tracking_metrics
 from .model import StrictFeedbackModel, StrictFeedbackPlant, plant
+from .options import DEFAULTS, reset_defaults
 from .oscillation import Oscillation, oscillation_metrics, steady_oscillation
 from .plants import (
     PLANTS,
@@ -83,7 +84,7 @@ from .registry import CONTROLLERS, ControllerSpec
 from .response import LoopResponse
 from .sampling import SampledController, sampled
 from .sampling_study import SamplingStudy, max_sampling_period
-from .simulation import DEFAULTS, SimulationError, reset_defaults, simulate
+from .simulation import SimulationError, simulate
 from .studies import Example, grid, monte_carlo, random_uncertainty, sweep
 from .study import Study, study
 from .surface import law_signal_names

@@ -325,7 +325,7 @@ def auto_model(loop, method, solver_options=None) -> CModel | None:
         return model_for(loop)
     except (en.DiagramError, RuntimeError, OSError) as err:  # refused, or cc failed
         with _LOCK:
-            _REFUSED[key] = err
+            _REFUSED[key] = f"{type(err).__name__}: {err}"  # words only: no frames kept alive
         return None
 
 
@@ -382,6 +382,8 @@ def integrate(model: CModel, P, t_eval, x0, *, labels, fun=None, cpu=None, **opt
     r = results[0]
     error = failure(r, last[0], opts, labels, fun, limit, None if cpu is None else cpu[1])
     if error is not None:
+        # the method could not get through (its budget spent, its steps collapsed): another may
+        error.gave_up, error.stiff = r.status in (BUDGET, FAILED), bool(r.stiff)
         if model.moving is not None and not isinstance(error, TimedOut):
             error.args = (f"{error}{sampled_note(P, model)}",)
         raise error

@@ -23,13 +23,8 @@ from ._checks import _integer, _positive
 from ._solve import SimulationError
 from .engine import bind
 from .loop import _run_params
-from .simulation import (
-    _options,
-    _report_times,
-    _response,
-    _solver_hints,
-    simulate,
-)
+from .options import _library_method, _options, _solver_hints
+from .simulation import _report_times, _response, simulate
 
 BATCH_ENGINES = ("c", "python")
 
@@ -164,7 +159,8 @@ def simulate_batch(
         same length as ``x0s``; None: the loop's defaults for every run.
     method : str, optional
         As for `simulate`; under ``engine="c"`` ``"RK45"``, ``"DOP853"`` or
-        ``"RK4"``.
+        ``"RK4"``, and by default DOP853 at rtol = atol = 1e-9 (the C
+        backend's defaults, as `simulate` takes them).
     rtol, atol, max_step : float, optional
         As for `simulate`, the same for every run.
     t_eval : array_like, optional
@@ -226,7 +222,9 @@ def simulate_batch(
         "max_cpu": max_cpu,
         "max_state": max_state,
     }
-    opts = _options(loop.nstates, given, _solver_hints(loop))
+    hints = _solver_hints(loop)
+    on_c = engine == "c" and _library_method(given, hints)  # C's own defaults: DOP853 at 1e-9
+    opts = _options(loop.nstates, given, hints, c=on_c)
     times = _report_times(T, t_eval, opts["n_points"])
     X0 = _initial_states(loop, x0s)
     if np.ndim(x0s) == 1 and params_list is not None and not isinstance(params_list, Mapping):

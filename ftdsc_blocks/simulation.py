@@ -17,10 +17,9 @@ from collections.abc import Mapping
 
 import control as ct
 import numpy as np
-from scipy.integrate import OdeSolver
 
 from . import _cbackend, _pc
-from ._checks import _as_real, _integer, _positive
+from ._checks import _as_real, _positive
 from ._solve import (
     METHODS,
     SimulationError,
@@ -33,213 +32,16 @@ from ._solve import (
 )
 from .engine import AlgebraicLoop, DiagramError, NotCompilable, bind
 from .loop import _run_params, _vector
+from .options import (
+    _C_DEFAULTS,
+    _SOURCED,
+    _library_method,
+    _options,
+    _solver_hints,
+)
 from .response import LoopResponse, loop_title
 
-_LIBRARY_DEFAULTS = {
-    "method": "LSODA",
-    "rtol": 1e-6,
-    "atol": 1e-6,
-    "max_step": float("inf"),
-    "max_nfev": 200_000,
-    "max_cpu": 60.0,
-    "max_state": 1e8,
-    "n_points": 2001,
-}
-
-
-class _Defaults(dict):
-    """`DEFAULTS`: a dict that remembers which values the user set."""
-
-    def __init__(self):
-        super().__init__(_LIBRARY_DEFAULTS)
-        self.user_set: set = set()
-
-    def __setitem__(self, key, value):
-        if key not in _LIBRARY_DEFAULTS:
-            raise KeyError(f"DEFAULTS has no setting {key!r}; it has {sorted(_LIBRARY_DEFAULTS)}")
-        super().__setitem__(key, value)
-        self.user_set.add(key)
-
-    def update(self, *args, **kwargs):
-        for key, value in dict(*args, **kwargs).items():
-            self[key] = value
-
-    def __delitem__(self, key):  # back to the library's value
-        super().__setitem__(key, _LIBRARY_DEFAULTS[key])
-        self.user_set.discard(key)
-
-    def pop(self, key, *default):
-        value = self[key]
-        del self[key]
-        return value
-
-    def clear(self) -> None:
-        self.reset()
-
-    def reset(self) -> None:
-        """Every setting back to the library's value (like ``control.reset_defaults``)."""
-        for key in list(self.user_set):
-            del self[key]
-
-    def __reduce__(self):  # a copy (or pickle) is a plain dict of the values
-        return dict, (dict(self),)
-
-
-#: Solver settings `simulate` uses where a call does not give them; read at
-#: call time, so editing this dict changes later calls (like
-#: ``control.config.defaults``). A value set here takes precedence over the
-#: blocks' solver hints (the call's own options over both); ``del
-#: DEFAULTS[key]`` or `reset_defaults` gives the library's value back.
-#: ``n_points``: report times for a scalar T.
-DEFAULTS = _Defaults()
-
-
-def reset_defaults() -> None:
-    """Set every `DEFAULTS` entry back to the library's value.
-
-    Examples
-    --------
-    >>> import ftdsc_blocks as fb
-    >>> fb.DEFAULTS["rtol"] = 1e-3
-    >>> fb.reset_defaults()
-    >>> fb.DEFAULTS["rtol"]
-    1e-06
-    """
-    DEFAULTS.reset()
-
-
 ENGINES = ("auto", "compiled", "python-control", "python", "c")
-_SOURCED = ("method", "rtol", "atol", "max_step", "max_nfev", "max_cpu", "max_state")
-_RTOL_FLOOR = 100 * np.finfo(float).eps  # scipy clips rtol below this
-
-
-def _solver_hints(loop) -> dict:
-    """What the loop's blocks ask of the solver where a call gives nothing.
-
-    Several blocks' hints combine to the most careful: a fixed-step method
-    if any asks for one, the smallest steps and tolerances, the largest
-    budget.
-    """
-    from .blocks import LibraryBlock
-    from .loop import _leaves
-
-    hints: dict = {}
-    for block, _ in _leaves(loop):
-        if not isinstance(block, LibraryBlock):
-            continue
-        for key, value in block.spec.solver_hints.items():
-            if key not in hints:
-                hints[key] = value
-            elif key == "method":
-                hints[key] = "RK4" if "RK4" in (value, hints[key]) else hints[key]
-            else:
-                hints[key] = max(hints[key], value) if key == "max_nfev" else min(hints[key], value)
-    return hints
-
-
-def _options(nstates: int, given: dict, hints: dict | None = None, solver_options=None) -> dict:
-    """The solver options, each checked, and where each came from (``opts["sources"]``).
-
-    The call's, else what the user set in `DEFAULTS`, else the blocks'
-    hints, else the library's defaults. Hints go together with the method
-    they are for: a call (or a user default) that chooses another method
-    gets none of them.
-    """
-    hints = hints or {}
-    chosen = {k: v for k, v in given.items() if v is not None}
-    user = {k: DEFAULTS[k] for k in getattr(DEFAULTS, "user_set", ())}
-    method = chosen.get("method", user.get("method"))
-    if method is not None and method != hints.get("method", method):
-        hints = {}
-    opts: dict = {}
-    sources: dict = {}
-    for k in _LIBRARY_DEFAULTS:
-        for source, values in (("call", chosen), ("DEFAULTS", user), ("block hint", hints)):
-            if k in values:
-                opts[k], sources[k] = values[k], source
-                break
-        else:
-            opts[k], sources[k] = DEFAULTS[k], "library default"
-    methods = sorted(METHODS)
-    m = opts["method"]
-    if isinstance(m, type) and issubclass(m, OdeSolver):
-        pass
-    elif not isinstance(m, str) or m not in methods:
-        raise ValueError(
-            f"method must be one of {methods} or a scipy.integrate.OdeSolver subclass, got {m!r}"
-        )
-    rtol = _as_real("rtol", opts["rtol"])
-    if not (rtol >= _RTOL_FLOOR and np.isfinite(rtol)):
-        raise ValueError(f"rtol must be a finite number >= {_RTOL_FLOOR:.3g}, got {rtol}")
-    atol: float | np.ndarray
-    if np.ndim(opts["atol"]) == 0:
-        atol = _as_real("atol", opts["atol"])
-        ok = bool(np.isfinite(atol) and atol >= 0)
-    else:
-        atol = _vector("atol", opts["atol"])
-        ok = bool(atol.size == nstates and np.all(atol >= 0))
-    if not ok:
-        raise ValueError(
-            f"atol must be a finite number >= 0 or {nstates} of them, got {opts['atol']!r}"
-        )
-    max_step = _as_real("max_step", opts["max_step"])
-    if not max_step > 0:
-        raise ValueError(f"max_step must be positive (inf for no limit), got {max_step}")
-    fixed = _is_fixed(METHODS.get(m, m) if isinstance(m, str) else m)
-    step = (solver_options or {}).get("step") if fixed else None
-    if fixed and step is None and not np.isfinite(max_step):
-        raise ValueError(
-            "method 'RK4' is fixed-step: give its step (s) as max_step or solver_options['step']"
-        )
-    max_nfev = _integer("max_nfev", opts["max_nfev"], minimum=1)
-    max_cpu = _as_real("max_cpu", opts["max_cpu"])
-    if not max_cpu > 0:
-        raise ValueError(f"max_cpu must be positive (inf for no limit), got {max_cpu}")
-    max_state = _as_real("max_state", opts["max_state"])
-    if not max_state > 0:
-        raise ValueError(f"max_state must be positive (inf for no limit), got {max_state}")
-    n_points = _integer("n_points (DEFAULTS)", opts["n_points"], minimum=2)
-    return dict(
-        opts,
-        solver_options=_solver_options(m, solver_options),
-        rtol=rtol,
-        atol=atol,
-        max_step=max_step,
-        max_nfev=max_nfev,
-        max_cpu=max_cpu,
-        max_state=max_state,
-        n_points=n_points,
-        sources=sources,
-    )
-
-
-#: set by `simulate` itself (its own keywords) or by the step loop
-_OWN = ("fun", "t0", "y0", "t_bound", "vectorized", "rtol", "atol", "max_step", "self")
-
-
-def _solver_options(method, options) -> dict:
-    """``solver_options`` checked against the solver's constructor."""
-    import inspect
-
-    if options is None:
-        return {}
-    if not isinstance(options, Mapping):
-        raise TypeError(f"solver_options must be a mapping, got {type(options).__name__}")
-    cls = METHODS[method] if isinstance(method, str) else method
-    taken = [
-        p.name
-        for p in inspect.signature(cls.__init__).parameters.values()
-        if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and p.name not in _OWN
-    ]
-    for key in options:
-        if key in ("rtol", "atol", "max_step"):
-            raise ValueError(f"solver_options[{key!r}]: give {key} as simulate's own keyword")
-        if key not in taken:
-            raise ValueError(
-                f"solver_options[{key!r}]: method {getattr(cls, '__name__', cls)} takes "
-                f"{sorted(taken)}"
-            )
-    return dict(options)
 
 
 def _report_times(T, t_eval, n_points: int) -> np.ndarray:
@@ -505,7 +307,8 @@ def simulate(
         every input; or a mapping ``{input name: array, number or
         callable}``.
     method : str or OdeSolver subclass, optional
-        ``"LSODA"`` (default), ``"RK45"``, ``"RK23"``, ``"DOP853"``,
+        Default: ``"DOP853"`` where the run takes the C backend (see
+        ``engine``), else ``"LSODA"``. ``"LSODA"``, ``"RK45"``, ``"RK23"``, ``"DOP853"``,
         ``"BDF"``, ``"Radau"`` (scipy's solvers, stepped exactly as
         `scipy.integrate.solve_ivp` steps them), ``"RK4"``, the classical
         fixed-step Runge-Kutta method (``ftdsc_blocks._rk4.RK4``: steps on
@@ -514,7 +317,9 @@ def simulate(
         adaptive cost runs away near a non-Lipschitz point; or any
         `scipy.integrate.OdeSolver` subclass, as `scipy.integrate.solve_ivp` takes it.
     rtol, atol : float, optional
-        Tolerances (default 1e-6 both). The laws are not Lipschitz at
+        Tolerances (default 1e-9 both for the C backend's DOP853, which
+        reaches 1e-6 of each signal's range on the paper's examples; 1e-6
+        both, or the blocks' hints, for LSODA on the Python path). The laws are not Lipschitz at
         s_i = 0 and the filters make the loop mildly stiff (1/τ = 100 to
         200 in the paper): LSODA switches to a stiff method where needed,
         and an absolute tolerance far below the size of the boundary-layer
@@ -557,17 +362,22 @@ def simulate(
         uses python-control for a block of a kind the compiler does not
         know. These give python-control's trajectories. ``"auto"``
         (default) is ``"c"`` where the C backend applies, else
-        ``"python"``: C when the method (the call's, else the blocks'
-        hint) is RK45, DOP853 or RK4, no solver option but RK4's ``step``
-        is given, the loop has no external inputs, a C compiler is found
-        (``$CC``, else ``cc``, on the PATH), every block prints as C (none
+        ``"python"``: C when the method (the call's, else `DEFAULTS`', else
+        the blocks' hint, else the C backend's own default DOP853) is
+        RK45, DOP853 or RK4, no solver option but RK4's ``step`` is given,
+        the loop has no external inputs, a C compiler is found (``$CC``,
+        else ``cc``, on the PATH), every block prints as C (none
         evaluated by its own Python functions or by an untraced callable,
         no cycle solved by iteration, no guarded domain) and the code
-        compiled. So with the default method, LSODA, ``"auto"`` is always
-        the Python path, and a machine without a compiler runs exactly as
+        compiled. A run with no method asked for then takes DOP853 at
+        rtol = atol = 1e-9 in C (the blocks' tolerance hints, tuned for
+        LSODA, set aside); if DOP853 cannot get through (its evaluation
+        budget spent, a stiff loop) the run is made again on the Python
+        path with its defaults (LSODA), and ``resp.options["sources"]``
+        says so. A machine without a compiler runs exactly as
         ``"python"``. ``resp.engine`` says which ran (``"c"``,
-        ``"compiled"`` or ``"python-control"``). ``"c"`` prints the whole loop as C (right-hand
-        side, per-step checks, integrator), compiles it with the system's
+        ``"compiled"`` or ``"python-control"``). ``"c"`` prints the whole
+        loop as C (right-hand side, per-step checks, integrator), compiles it with the system's
         ``cc`` on first use and caches it on disk (`c_cache_dir`); with
         ``method="RK45"`` or ``"DOP853"`` it steps as scipy's solvers step
         (the same trajectory to round-off, see the README's "Compiled
@@ -578,7 +388,8 @@ def simulate(
         option, what it cannot inline: a block evaluated by its own Python
         functions, a model term or reference given as a Python callable,
         guarded domains (PPC), external inputs, and the methods LSODA,
-        BDF, Radau and RK23 (so it needs ``method=``).
+        BDF, Radau and RK23; with no method asked for it runs DOP853 at
+        1e-9 and, unlike ``"auto"``, reports a stiff loop as an error.
 
     Returns
     -------
@@ -604,10 +415,13 @@ def simulate(
 
     Notes
     -----
-    An option the call does not give comes from the loop's blocks if they
-    hint at one (the FTS controller asks for fixed-step RK4 at 2.5e-4 s,
-    since adaptive methods crawl near its non-Lipschitz points), else from
-    `DEFAULTS`, read at call time. ``resp.options`` records what was used.
+    An option the call does not give comes from what the user set in
+    `DEFAULTS` (read at call time), else from the loop's blocks if they hint
+    at one (the FTS controller asks for fixed-step RK4 at 2.5e-4 s, since
+    adaptive methods crawl near its non-Lipschitz points), else from the
+    library's defaults: DOP853 at 1e-9 on the C backend, `DEFAULTS` (LSODA
+    at 1e-6) on the Python path. ``resp.options`` records what was used and
+    ``resp.options["sources"]`` where each value came from.
 
     Examples
     --------
@@ -624,21 +438,7 @@ def simulate(
     >>> fast.engine, bool(abs(fast.outputs[0, -1]) < 1e-3)
     ('c', True)
     """
-    if not isinstance(loop, ct.NonlinearIOSystem):
-        raise TypeError(
-            f"loop must be a python-control NonlinearIOSystem, got {type(loop).__name__}"
-        )
-    if loop.ninputs and inputs is None:
-        raise ValueError(
-            f"the loop has inputs {loop.input_labels}: give their values with inputs= (an array "
-            "on the report times, a callable of t, or a dict by input name)"
-        )
-    if inputs is not None and not loop.ninputs:
-        raise ValueError("inputs= was given but the loop has no inputs")
-    if T is None and t_eval is None:
-        raise TypeError("simulate needs T (a horizon or report times) or t_eval")
-    if x0 is None:
-        raise TypeError("simulate needs x0, the full initial state (see initial_state)")
+    _check_call(loop, T, t_eval, x0, inputs)
     given = {
         "method": method,
         "rtol": rtol,
@@ -648,57 +448,36 @@ def simulate(
         "max_cpu": max_cpu,
         "max_state": max_state,
     }
-    opts = _options(loop.nstates, given, _solver_hints(loop), solver_options)
+    hints = _solver_hints(loop)
+    on_c = _library_method(given, hints) and _takes_c(loop, engine, solver_options)
+    opts = _options(loop.nstates, given, hints, solver_options, c=on_c)
     times = _report_times(T, t_eval, opts["n_points"])
     x0 = _initial(loop, x0)
     params = _run_params(loop, params)
     driven = None if inputs is None else _Inputs(loop, inputs, times)
     compiled_c = _compiled_c(loop, engine, opts["method"], opts["solver_options"])
     evaluation = _evaluation(loop, params, _PYTHON_ENGINE.get(engine, engine), driven)
-    if evaluation.period is not None and max_nfev is None:  # a restart per instant costs some
-        instants = math.ceil((times[-1] - times[0]) / evaluation.period)
-        if 20 * instants > opts["max_nfev"]:
-            opts["max_nfev"] = 20 * instants
-            opts["sources"] = dict(opts["sources"], max_nfev="20 per sampling instant")
-    m = opts["method"]
-    if _is_fixed(METHODS.get(m, m) if isinstance(m, str) else m):
-        h = opts["solver_options"].get("step", opts["max_step"])
-        need = rk4_evaluations(times, h, evaluation.period)
-        if need > opts["max_nfev"]:
-            raise ValueError(
-                f"method 'RK4' with step {h:g} s needs up to {need} evaluations over "
-                f"{times[-1] - times[0]:g} s, more than max_nfev = {opts['max_nfev']}; "
-                "raise max_nfev or the step"
-            )
+    if engine == "auto" and (evaluation.run is None or not _reals(evaluation.run.P)):
+        compiled_c = None  # parameters the C cannot take: the Python path
+        if on_c:
+            on_c, opts = False, _options(loop.nstates, given, hints, solver_options)
+    _budget(opts, evaluation, times, max_nfev)
     if timeout is not None:
         timeout = _positive("timeout", timeout)
     start, cpu = time.perf_counter(), time.process_time()
     _check_start(evaluation, times[0], x0, loop.state_labels)
-    solver = {
-        "method": opts["method"],
-        "rtol": opts["rtol"],
-        "atol": opts["atol"],
-        "max_step": opts["max_step"],
-        "max_nfev": opts["max_nfev"],
-        "max_state": opts["max_state"],
-        "labels": loop.state_labels,
-        "solver_options": opts["solver_options"],
-        "cpu": cpu_budget(opts["max_cpu"]) if math.isfinite(opts["max_cpu"]) else None,
-    }
     with time_limit(timeout):
-        if engine == "auto" and (evaluation.run is None or not _reals(evaluation.run.P)):
-            compiled_c = None  # parameters the C cannot take: the Python path
-        if compiled_c is not None:
-            P = _cbackend.parameters(evaluation.run)
-            c_options = dict(solver)
-            extra = c_options.pop("solver_options")
-            if "step" in extra:  # RK4's step
-                c_options["max_step"] = extra["step"]
-            Y, nfev = _cbackend.integrate(compiled_c, P, times, x0, fun=evaluation.rhs, **c_options)
-        elif evaluation.period is None:
-            Y, nfev = integrate(evaluation.rhs, times, x0, **solver)
-        else:
-            Y, nfev = integrate_sampled(evaluation.run, times, x0, **solver)
+        try:
+            Y, nfev = _integrate(evaluation, compiled_c, times, x0, opts, loop.state_labels)
+        except SimulationError as err:
+            if not (on_c and engine == "auto" and getattr(err, "gave_up", False)):
+                raise
+            # DOP853 could not get through (stiff, or crawling): the Python path's defaults
+            opts = _options(loop.nstates, given, hints, solver_options)
+            _budget(opts, evaluation, times, max_nfev)
+            opts["sources"] = dict(opts["sources"], method=_fallen_back(err))
+            compiled_c = None
+            Y, nfev = _integrate(evaluation, None, times, x0, opts, loop.state_labels)
     solve_time, solve_cpu = time.perf_counter() - start, time.process_time() - cpu
     y, z = _outputs(evaluation, times, Y, nfev, loop.noutputs)
     wall = time.perf_counter() - start
@@ -723,6 +502,75 @@ def simulate(
     return _response(loop, times, y, Y, params, extra, z, evaluation.signal_index, u)
 
 
+def _check_call(loop, T, t_eval, x0, inputs) -> None:
+    """Refuse a call that cannot run, before anything is checked in detail."""
+    if not isinstance(loop, ct.NonlinearIOSystem):
+        raise TypeError(
+            f"loop must be a python-control NonlinearIOSystem, got {type(loop).__name__}"
+        )
+    if loop.ninputs and inputs is None:
+        raise ValueError(
+            f"the loop has inputs {loop.input_labels}: give their values with inputs= (an array "
+            "on the report times, a callable of t, or a dict by input name)"
+        )
+    if inputs is not None and not loop.ninputs:
+        raise ValueError("inputs= was given but the loop has no inputs")
+    if T is None and t_eval is None:
+        raise TypeError("simulate needs T (a horizon or report times) or t_eval")
+    if x0 is None:
+        raise TypeError("simulate needs x0, the full initial state (see initial_state)")
+
+
+def _budget(opts: dict, evaluation, times, max_nfev) -> None:
+    """Raise a sampled loop's evaluation budget to its restarts; refuse an RK4 run over it."""
+    if evaluation.period is not None and max_nfev is None:  # a restart per instant costs some
+        instants = math.ceil((times[-1] - times[0]) / evaluation.period)
+        if 20 * instants > opts["max_nfev"]:
+            opts["max_nfev"] = 20 * instants
+            opts["sources"] = dict(opts["sources"], max_nfev="20 per sampling instant")
+    m = opts["method"]
+    if _is_fixed(METHODS.get(m, m) if isinstance(m, str) else m):
+        h = opts["solver_options"].get("step", opts["max_step"])
+        need = rk4_evaluations(times, h, evaluation.period)
+        if need > opts["max_nfev"]:
+            raise ValueError(
+                f"method 'RK4' with step {h:g} s needs up to {need} evaluations over "
+                f"{times[-1] - times[0]:g} s, more than max_nfev = {opts['max_nfev']}; "
+                "raise max_nfev or the step"
+            )
+
+
+def _integrate(evaluation, compiled_c, times, x0, opts: dict, labels) -> tuple:
+    """``(Y, nfev)``: the run integrated in C (``compiled_c``) or in Python."""
+    solver = {
+        "method": opts["method"],
+        "rtol": opts["rtol"],
+        "atol": opts["atol"],
+        "max_step": opts["max_step"],
+        "max_nfev": opts["max_nfev"],
+        "max_state": opts["max_state"],
+        "labels": labels,
+        "solver_options": opts["solver_options"],
+        "cpu": cpu_budget(opts["max_cpu"]) if math.isfinite(opts["max_cpu"]) else None,
+    }
+    if compiled_c is not None:
+        P = _cbackend.parameters(evaluation.run)
+        c_options = dict(solver)
+        extra = c_options.pop("solver_options")
+        if "step" in extra:  # RK4's step
+            c_options["max_step"] = extra["step"]
+        return _cbackend.integrate(compiled_c, P, times, x0, fun=evaluation.rhs, **c_options)
+    if evaluation.period is None:
+        return integrate(evaluation.rhs, times, x0, **solver)
+    return integrate_sampled(evaluation.run, times, x0, **solver)
+
+
+def _fallen_back(err: SimulationError) -> str:
+    """Where the method of a run came from when DOP853 in C gave up (``resp.options``)."""
+    why = "stiff" if getattr(err, "stiff", False) or "is stiff" in str(err) else "crawling"
+    return f"library default (DOP853 in C stopped, {why}, at t = {err.t:.6g} s)"
+
+
 #: The Python evaluation each engine uses (``"c"`` also binds the Python code: the
 #: parameters' checks, the signals' names, the outputs at the report times).
 _PYTHON_ENGINE = {"python": "auto", "c": "compiled"}
@@ -743,6 +591,20 @@ def _compiled_c(loop, engine: str, method, solver_options=None):
             "engine='python' for them"
         )
     return _cbackend.model_for(loop)
+
+
+def _takes_c(loop, engine: str, solver_options) -> bool:
+    """Whether a run with the library's method goes to C: ``engine="c"``, or
+    ``engine="auto"`` where the C backend runs the loop with DOP853."""
+    if engine == "c":
+        return True
+    if engine != "auto" or not _valid_options(solver_options):
+        return False
+    return _cbackend.auto_model(loop, _C_DEFAULTS["method"], solver_options) is not None
+
+
+def _valid_options(options) -> bool:
+    return options is None or (isinstance(options, Mapping) and not options)
 
 
 def _reals(values) -> bool:

@@ -264,7 +264,8 @@ def test_methods_without_a_c_integrator_are_refused(method):
     loop, x0, times = build("ex41_dsc")
     with pytest.raises(ValueError, match=rf"method '{method}' has no C integrator"):
         fb.simulate(loop, times, x0, method=method, engine="c")
-    with pytest.raises(ValueError, match="has no C integrator"):  # the default method, LSODA
+    fb.DEFAULTS["method"] = method  # a method the user sets is a method asked for
+    with pytest.raises(ValueError, match=rf"method '{method}' has no C integrator"):
         fb.simulate(loop, times, x0, engine="c")
 
 
@@ -285,12 +286,44 @@ def test_engine_python_is_todays_path_and_auto_takes_c_where_it_applies():
     np.testing.assert_array_equal(b.states, c.states)
 
 
-def test_auto_with_the_default_method_is_the_python_path():
+def test_the_library_method_on_the_c_backend_is_dop853_at_1e_9():
+    """With no method asked for, C runs DOP853 at 1e-9 (FTDSC's LSODA hint of 1e-7 set aside);
+    the Python path keeps LSODA at the hint; ``resp.options`` says which default each took."""
     loop, x0, times = build("ex41_ftdsc")
-    auto = fb.simulate(loop, times, x0)  # LSODA: no C integrator
+    auto = fb.simulate(loop, times, x0)
+    c = fb.simulate(loop, times, x0, engine="c")
+    asked = fb.simulate(loop, times, x0, method="DOP853", rtol=1e-9, atol=1e-9, engine="c")
     python = fb.simulate(loop, times, x0, engine="python")
-    assert auto.engine == python.engine == "compiled"
+    assert auto.engine == c.engine == "c" and python.engine == "compiled"
+    for resp in (auto, c):
+        assert {k: resp.options[k] for k in ("method", "rtol", "atol")} == {
+            "method": "DOP853", "rtol": 1e-9, "atol": 1e-9}  # fmt: skip
+        assert resp.options["sources"]["method"] == "library default (C)"
+        assert resp.options["sources"]["rtol"] == "library default (C)"
+        assert resp.options["sources"]["max_nfev"] == "block hint"  # the other hints still hold
+        np.testing.assert_array_equal(resp.states, asked.states)
+    assert (python.options["method"], python.options["rtol"]) == ("LSODA", 1e-7)
+    assert python.options["sources"]["rtol"] == "block hint"
+    fb.DEFAULTS["rtol"] = fb.DEFAULTS["atol"] = 1e-8  # a tolerance the user sets holds in C too
+    mine = fb.simulate(loop, times, x0)
+    assert (mine.engine, mine.options["method"], mine.options["rtol"]) == ("c", "DOP853", 1e-8)
+    assert mine.options["sources"]["rtol"] == "DEFAULTS"
+
+
+def test_a_stiff_loop_on_the_c_default_falls_back_to_lsoda_and_says_so():
+    """DOP853 at the C defaults cannot cross a stiff stretch within its budget; the
+    default run then takes the Python path's LSODA, and ``resp.options`` says why."""
+    ex = fb.plants.dc_motor().example("backstepping")
+    with pytest.raises(fb.SimulationError, match="stiff"):
+        fb.simulate(ex.loop, ex.timepts, ex.x0, engine="c")  # what C alone can do
+    auto = fb.simulate(ex.loop, ex.timepts, ex.x0)
+    python = fb.simulate(ex.loop, ex.timepts, ex.x0, engine="python")
+    assert (auto.engine, auto.options["method"]) == ("compiled", "LSODA")
+    assert auto.options["sources"]["method"].startswith(
+        "library default (DOP853 in C stopped, stiff, at t = ")
     np.testing.assert_array_equal(auto.states, python.states)
+    with pytest.raises(fb.SimulationError):  # a method the call asks for is not replaced
+        fb.simulate(ex.loop, ex.timepts, ex.x0, method="DOP853", rtol=1e-9, atol=1e-9)
 
 
 def test_auto_without_a_compiler_runs_exactly_as_python(monkeypatch):

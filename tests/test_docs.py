@@ -79,7 +79,7 @@ def test_a_public_name_in_no_group_stops_the_build(monkeypatch):
 
 
 def test_constants_are_found_in_their_module():
-    assert apipages.defining_module("DEFAULTS") == "ftdsc_blocks.simulation"
+    assert apipages.defining_module("DEFAULTS") == "ftdsc_blocks.options"
     assert apipages.defining_module("EQ50_BETA") == "ftdsc_blocks.fts"
     assert apipages.defining_module("CONTROLLERS") == "ftdsc_blocks.registry"
     assert apipages.defining_module("paper") == "ftdsc_blocks.paper"

@@ -79,7 +79,8 @@ def run_c_loop(c, name, plant, reference, x0, period, horizon):
 def run_python_loop(controller, plant, reference, x0, period, horizon, **kwargs):
     loop = fb.closed_loop(plant, fb.sampled(controller, period, **kwargs), reference)
     t = np.unique(np.concatenate([np.arange(0.0, horizon, period), [horizon]]).round(12))
-    resp = fb.simulate(loop, t, fb.initial_state(loop, plant=x0), rtol=1e-6, atol=1e-6)
+    x0 = fb.initial_state(loop, plant=x0)
+    resp = fb.simulate(loop, t, x0, method="LSODA", rtol=1e-6, atol=1e-6)  # as run_c_loop
     return resp.signal("u")[:-1]
 
 

@@ -75,7 +75,8 @@ def test_loop_signals(ex41_model):
     loop = ex41_loop(ex41_model, 0.01)
     assert loop.ninputs == 0
     assert loop.output_labels == ["x1", "x2", "x3", "u", "e"]
-    resp = fb.simulate(loop, 0.2, fb.initial_state(loop, plant=[0.2] * 3), rtol=1e-6, atol=1e-6)
+    x0 = fb.initial_state(loop, plant=[0.2] * 3)
+    resp = fb.simulate(loop, 0.2, x0, method="LSODA", rtol=1e-6, atol=1e-6)
     for name in INTERNAL + ["x1d", "x1d_dot", "x1d_ddot", "ftdsc.law1.x2bar", "reference.x1d"]:
         assert name in resp.signal_names and resp.signal(name).shape == resp.time.shape
     np.testing.assert_array_equal(resp.signal("ftdsc.law1.x2bar"), resp.signal("x2bar"))

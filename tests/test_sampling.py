@@ -85,7 +85,7 @@ def test_sampled_loop_is_the_definition(filters, delay):
     loop = sampled_loop(h, filters, delay)
     times = np.linspace(0.0, 1.0, 251)
     x0 = fb.initial_state(loop, plant=[0.2, 0.2, 0.2])
-    resp = fb.simulate(loop, times, x0)
+    resp = fb.simulate(loop, times, x0, method="LSODA", rtol=1e-6, atol=1e-6)  # as by hand
     states, u = sampled_by_hand(h, filters, delay, times)
     scale = np.abs(states).max(axis=1, keepdims=True)
     assert np.abs(resp.states[:3] - states).max() <= 1e-9 * scale.max()
@@ -176,7 +176,8 @@ def test_an_input_delay_of_whole_periods_is_exact_in_a_sampled_loop():
     )
     assert delayed.syslist[1].delay == 1  # the delay became a sample of the controller's
     times = np.linspace(0.0, 1.0, 251)
-    resp = fb.simulate(delayed, times, fb.initial_state(delayed, plant=[0.2] * 3))
+    x0 = fb.initial_state(delayed, plant=[0.2] * 3)
+    resp = fb.simulate(delayed, times, x0, method="LSODA", rtol=1e-6, atol=1e-6)  # as by hand
     states, _ = sampled_by_hand(2e-3, "exact", 1, times)
     assert np.abs(resp.states[:3] - states).max() <= 1e-9 * np.abs(states).max()
     with pytest.raises(ValueError, match="not a whole number of sampling periods"):

@@ -231,16 +231,16 @@ def test_a_foreign_block_left_unconnected_keeps_python_controls_behaviour():
 
 def test_a_default_the_user_sets_wins_over_the_blocks_hints_and_says_so():
     ex = fb.paper.example_41("ftdsc", horizon=0.2)
-    hinted = ex.simulate()
+    hinted = ex.simulate(engine="python")  # LSODA: FTDSC's hint applies (C has its own defaults)
     assert hinted.options["rtol"] == 1e-7  # FTDSC's hint
     assert hinted.options["sources"]["rtol"] == "block hint"
     assert hinted.options["sources"]["method"] == "library default"
     fb.DEFAULTS["rtol"] = 1e-3
     try:
-        mine = ex.simulate()
+        mine = ex.simulate(engine="python")
         assert mine.options["rtol"] == 1e-3 and mine.options["sources"]["rtol"] == "DEFAULTS"
         assert mine.nfev < hinted.nfev  # the looser tolerance did take effect
-        called = ex.simulate(rtol=1e-8)
+        called = ex.simulate(rtol=1e-8, engine="python")
         assert called.options["rtol"] == 1e-8 and called.options["sources"]["rtol"] == "call"
         fb.DEFAULTS["method"] = "RK45"  # another method than a hint's: its hints go too
         rk = fb.paper.example_42("fts", horizon=0.2).simulate()
