@@ -201,12 +201,39 @@ def export_c(
         )
     block = sampled(controller, period, filters=filters, delay=delay)
     inputs = list(controller.input_labels)
+    n = _plant_inputs(controller)
+    prog = _program(block, controller)
+    fields = _fields(list(dict.fromkeys(pname for _, pname in prog.param_slots)))
+    code = _Code(prog, block, fields, n, len(inputs) - n)
+    step = code.step()
+    start = code.start()
+    defaults = _default_lines(block, fields)
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    header = directory / f"{name}.h"
+    source = directory / f"{name}.c"
+    nc, d = code.sampler.layout.n, code.sampler.layout.delay
+    header.write_text(_header(name, controller, fields, nc, d, inputs, n, len(code.derived)))
+    source.write_text(_source(name, step, start, defaults))
+    return header, source
+
+
+def _plant_inputs(controller) -> int:
+    """How many plant states the controller reads: n, where it reads x1..xn first and gives u
+    first (else `ExportError`)."""
+    inputs = list(controller.input_labels)
     n = sum(1 for label in inputs if re.fullmatch(r"x\d+", label))
     if inputs[:n] != [f"x{k}" for k in range(1, n + 1)] or controller.output_labels[0] != "u":
         raise ExportError(
             f"the controller must read x1..xn first and output u first; it reads {inputs} "
             f"and outputs {controller.output_labels}"
         )
+    return n
+
+
+def _program(block, controller) -> en.Program:
+    """The sampled controller's compiled program, refused (`ExportError`) where it has no C:
+    a state with no exact one-period form, or a block that calls Python."""
     structure = en.structure_of(block)
     try:
         prog = en.Program(block, structure)
@@ -218,72 +245,101 @@ def export_c(
             "Export it with filters='euler' (each such state advances by x + h f(x, u) over a "
             "period), which is the sampled controller fb.sampled(..., filters='euler') runs"
         ) from None
-    (smp,) = prog.samplers
-    x0, nc, d = smp.x0, smp.layout.n, smp.layout.delay
     if any(slot.kind not in en.RUN_SLOTS for slot in prog.call_slots):
         blocks = sorted({structure.leaves[s.leaf].label for s in prog.call_slots if s.leaf >= 0})
         raise ExportError(
             f"blocks {blocks} call Python functions (a model term given as a callable, a user's "
             "block): describe model terms as sympy expressions to export"
         )
-    fields = _fields(list(dict.fromkeys(pname for _, pname in prog.param_slots)))
-    params = {f"P{k}_{pname}": f"s->params.{fields[pname]}" for k, pname in prog.param_slots}
-    inputs_map = {f"w{j}": (f"x[{j}]" if j < n else f"r[{j - n}]") for j in range(len(inputs))}
-    state_map = {f"x{x0 + j}": f"s->xc[{j}]" for j in range(nc)}
-    bound = en.bound_names(block.nstates, block.ninputs, prog.param_slots, prog.call_slots)
-    forms, u = smp.next, smp.y[0]
-    time_map = {"t": f"((double)s->k * s->params.{fields['sample_period']})"}  # t_k = k h
-    # what only the parameters decide (1 - exp(-h/tau), ...) is computed once, by NAME_start
-    hoisted, _ = en.order(prog.stmts, [u, *forms], bound)
-    derived = {st.target: f"s->derived[{j}]" for j, st in enumerate(hoisted)}
-    step = _finite_inputs(n, len(inputs) - n)
-    step += _body(
-        prog.stmts,
-        [u, *forms],
-        bound,
-        {**params, **inputs_map, **state_map, **derived, **time_map},
-        skip=set(derived),
-    )
-    step += [f"    const double next{j} = {ex.emit(forms[j], 'c')};" for j in range(nc)]
-    step += [f"    const double u_new = {ex.emit(u, 'c')};"]
-    news = ["u_new"] + [f"next{j}" for j in range(nc)]
-    step += [f"    if (!({' && '.join(f'isfinite({v})' for v in news)})) return 2;"]
-    step += [f"    s->xc[{j}] = next{j};" for j in range(nc)]
-    if d:  # u_k leaves the delay line d steps later; 0 until then
-        step += [f"    *u = s->wait[{d - 1}];"]
-        step += [f"    s->wait[{r}] = s->wait[{r - 1}];" for r in range(d - 1, 0, -1)]
-        step += ["    s->wait[0] = u_new;"]
-    else:
-        step += ["    *u = u_new;"]
-    step += ["    s->k += 1;", "    return 0;"]
-    free = [j for j in range(nc) if (x0 + j) in prog.start_nodes]
-    rename = {f"x{x0 + j}": f"s{x0 + j}" for j in free}
-    stmts = [en.rename_stmt(st, rename) for st in prog.stmts]
-    stmts += [en.Assign(f"s{x0 + j}", prog.start_nodes[x0 + j].rename(rename), -1) for j in free]
-    roots = [ex.Var(f"s{x0 + j}") for j in free]
-    start = _finite_inputs(n, len(inputs) - n)
-    start += _body(stmts, roots, bound, {**params, **inputs_map, **state_map, "t": "0.0"})
-    if free:
-        started = " && ".join(f"isfinite(s{x0 + j})" for j in free)
-        start += [f"    if (!({started})) return 2;"]
-    start += [f"    s->xc[{j}] = s{x0 + j};" for j in free]
-    if hoisted:
-        start += ["    {"] + _body(hoisted, [ex.Var(t) for t in derived], bound, params, "        ")
-        start += [f"        s->derived[{j}] = {t};" for j, t in enumerate(derived)] + ["    }"]
-    start += [f"    s->wait[{i}] = 0.0;" for i in range(d)]
-    start += ["    s->k = 0;", "    return 0;"]
+    return prog
+
+
+class _Code:
+    """The C bodies of NAME_step and NAME_start, printed from one sampled program.
+
+    ``n`` plant states are read from ``x``, ``m`` reference signals from
+    ``r``; the controller's states live in ``s->xc``, its parameters in
+    ``s->params`` (field per `_fields`), and what only the parameters decide
+    (1 - exp(-h/tau), ...) in ``s->derived``, computed once by NAME_start.
+    """
+
+    def __init__(self, prog: en.Program, block, fields: dict[str, str], n: int, m: int):
+        (self.sampler,) = prog.samplers
+        self.prog, self.n, self.m = prog, n, m
+        x0, nc = self.sampler.x0, self.sampler.layout.n
+        self.params = {
+            f"P{k}_{pname}": f"s->params.{fields[pname]}" for k, pname in prog.param_slots
+        }
+        self.inputs = {f"w{j}": (f"x[{j}]" if j < n else f"r[{j - n}]") for j in range(n + m)}
+        self.states = {f"x{x0 + j}": f"s->xc[{j}]" for j in range(nc)}
+        self.bound = en.bound_names(block.nstates, block.ninputs, prog.param_slots, prog.call_slots)
+        self.time = {"t": f"((double)s->k * s->params.{fields['sample_period']})"}  # t_k = k h
+        self.outputs = [self.sampler.y[0], *self.sampler.next]  # u, then each next state
+        self.hoisted, _ = en.order(prog.stmts, self.outputs, self.bound)
+        self.derived = {st.target: f"s->derived[{j}]" for j, st in enumerate(self.hoisted)}
+
+    def step(self) -> list[str]:
+        """NAME_step: u_k and the next state from the inputs, stored only if all are finite."""
+        nc = self.sampler.layout.n
+        u, forms = self.outputs[0], self.outputs[1:]
+        sources = {**self.params, **self.inputs, **self.states, **self.derived, **self.time}
+        lines = _finite_inputs(self.n, self.m)
+        lines += _body(self.prog.stmts, self.outputs, self.bound, sources, skip=set(self.derived))
+        lines += [f"    const double next{j} = {ex.emit(forms[j], 'c')};" for j in range(nc)]
+        lines += [f"    const double u_new = {ex.emit(u, 'c')};"]
+        news = ["u_new"] + [f"next{j}" for j in range(nc)]
+        lines += [f"    if (!({' && '.join(f'isfinite({v})' for v in news)})) return 2;"]
+        lines += [f"    s->xc[{j}] = next{j};" for j in range(nc)]
+        lines += _delay_line(self.sampler.layout.delay)
+        return lines + ["    s->k += 1;", "    return 0;"]
+
+    def start(self) -> list[str]:
+        """NAME_start: each filter started on its input, the derived values, the delay emptied."""
+        x0, nc = self.sampler.x0, self.sampler.layout.n
+        free = [j for j in range(nc) if (x0 + j) in self.prog.start_nodes]
+        rename = {f"x{x0 + j}": f"s{x0 + j}" for j in free}
+        stmts = [en.rename_stmt(st, rename) for st in self.prog.stmts]
+        stmts += [
+            en.Assign(f"s{x0 + j}", self.prog.start_nodes[x0 + j].rename(rename), -1) for j in free
+        ]
+        roots = [ex.Var(f"s{x0 + j}") for j in free]
+        sources = {**self.params, **self.inputs, **self.states, "t": "0.0"}
+        lines = _finite_inputs(self.n, self.m)
+        lines += _body(stmts, roots, self.bound, sources)
+        if free:
+            started = " && ".join(f"isfinite(s{x0 + j})" for j in free)
+            lines += [f"    if (!({started})) return 2;"]
+        lines += [f"    s->xc[{j}] = s{x0 + j};" for j in free]
+        lines += self._derived()
+        lines += [f"    s->wait[{i}] = 0.0;" for i in range(self.sampler.layout.delay)]
+        return lines + ["    s->k = 0;", "    return 0;"]
+
+    def _derived(self) -> list[str]:
+        """What only the parameters decide, computed into ``s->derived`` (in a block of its own)."""
+        if not self.hoisted:
+            return []
+        roots = [ex.Var(t) for t in self.derived]
+        lines = ["    {"] + _body(self.hoisted, roots, self.bound, self.params, "        ")
+        lines += [f"        s->derived[{j}] = {t};" for j, t in enumerate(self.derived)]
+        return lines + ["    }"]
+
+
+def _delay_line(d: int) -> list[str]:
+    """``*u`` from a delay line of ``d`` samples: u_k leaves it d steps later (0 until then)."""
+    if not d:
+        return ["    *u = u_new;"]
+    lines = [f"    *u = s->wait[{d - 1}];"]
+    lines += [f"    s->wait[{r}] = s->wait[{r - 1}];" for r in range(d - 1, 0, -1)]
+    return lines + ["    s->wait[0] = u_new;"]
+
+
+def _default_lines(block, fields: dict[str, str]) -> list[str]:
+    """NAME_init's assignments of the designed parameters (`ExportError` unless all finite)."""
     values = _defaults(block)
     bad = [pname for pname, value in values.items() if not math.isfinite(value)]
     if bad:
         raise ExportError(f"parameters {bad} are not finite; a C controller needs finite values")
-    defaults = [f"    s->params.{fields[pname]} = {value!r};" for pname, value in values.items()]
-    directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
-    header = directory / f"{name}.h"
-    source = directory / f"{name}.c"
-    header.write_text(_header(name, controller, fields, nc, d, inputs, n, len(derived)))
-    source.write_text(_source(name, step, start, defaults))
-    return header, source
+    return [f"    s->params.{fields[pname]} = {value!r};" for pname, value in values.items()]
 
 
 def _finite_inputs(n: int, m: int) -> list[str]:
