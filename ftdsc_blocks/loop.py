@@ -5,6 +5,7 @@ from __future__ import annotations
 import difflib
 import re
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import control as ct
 import numpy as np
@@ -101,10 +102,45 @@ def closed_loop(
     >>> loop.output_labels
     ['x1', 'x2', 'u', 'e']
     """
-    for role, sys in (("plant", plant), ("controller", controller), ("reference", reference)):
+    _check_systems(plant=plant, controller=controller, reference=reference)
+    own = _plant_names(plant, signals)  # library name -> the plant's own
+    n = _plant_order(plant, own)
+    _check_controller(controller, n)
+    _check_reference(controller, reference)
+    states = [f"x{k}" for k in range(1, n + 1)]
+    actuator = _chain("actuator", actuator)
+    if isinstance(sensor, ct.InputOutputSystem):
+        sensor = [sensor]
+    controller, actuator = _fold_delays(controller, actuator)
+    chains = _sensor_chains(sensor, states)
+    actuators = [_siso(b, "actuator") for b in actuator]
+    parts = _Parts(plant, controller, reference, own, states, chains, actuators)
+    connections, measured = parts.connections()
+    blocks = parts.blocks()
+    _check_distinct(blocks)
+    outputs = parts.outputs(measured, internal)
+    loop = ct.interconnect(
+        blocks,
+        connections=connections,
+        inplist=[],
+        outlist=[source for source, _ in outputs],
+        outputs=[signal for _, signal in outputs],
+        name=name,
+        check_unused=False,
+    )
+    check(loop)  # clashing parameter names, discrete-time blocks: refused now, not at run time
+    return Loop.of(loop, parts.roles())
+
+
+def _check_systems(**systems) -> None:
+    """Each of ``systems`` (role -> block) a python-control I/O system, or None."""
+    for role, sys in systems.items():
         if sys is not None and not isinstance(sys, ct.InputOutputSystem):
             raise TypeError(f"{role} must be a python-control I/O system, got {type(sys).__name__}")
-    own = _plant_names(plant, signals)  # library name -> the plant's own
+
+
+def _plant_order(plant, own: dict) -> int:
+    """The plant's order n: it has input u and outputs x1..xn (by the library's names)."""
     library = {v: k for k, v in own.items()}
     n_plant = _state_signals([library.get(lbl, lbl) for lbl in plant.output_labels])
     if own.get("u", "u") not in plant.input_labels or not n_plant:
@@ -116,93 +152,138 @@ def closed_loop(
     n = max(n_plant)
     if n_plant != list(range(1, n + 1)):
         raise ValueError(f"plant outputs must be x1..x{n}, got {plant.output_labels}")
+    return n
+
+
+def _check_controller(controller, n: int) -> None:
+    """The controller reads x1..xn of a plant of order ``n`` and outputs u."""
     n_ctrl = _state_signals(controller.input_labels)
-    if n_ctrl != n_plant:
+    if n_ctrl != list(range(1, n + 1)):
         raise ValueError(
             f"controller reads states {[f'x{k}' for k in n_ctrl]} but the plant has "
             f"order {n} (x1..x{n}): the controller was built for another order"
         )
     if "u" not in controller.output_labels:
         raise ValueError(f"controller must output 'u', got {controller.output_labels}")
+
+
+def _check_reference(controller, reference) -> None:
+    """The reference provides every signal the controller reads besides x1..xn."""
     ref_signals = [] if reference is None else list(reference.output_labels)
     missing = [s for s in controller.input_labels if not _STATE.match(s) and s not in ref_signals]
-    if missing:
-        needed = [s for s in controller.input_labels if not _STATE.match(s)]
-        order = _reference_order(needed)
-        how = (
-            f"build the reference with order={order} (its x1d and {order} derivatives)"
-            if order is not None
-            else "give a reference that provides them"
-        )
-        raise ValueError(
-            f"controller {controller.name!r} needs {missing}, which the reference does not "
-            f"provide (it provides {ref_signals}); {how}"
-        )
-    states = [f"x{k}" for k in range(1, n + 1)]
-    actuator = _chain("actuator", actuator)
-    if isinstance(sensor, ct.InputOutputSystem):
-        sensor = [sensor]
-    controller, actuator = _fold_delays(controller, actuator)
-    chains = _sensor_chains(sensor, states)
-    blocks = [plant, controller] + ([] if reference is None else [reference])
-    connections = []
-    actuators = [_siso(b, "actuator") for b in actuator]
-    source = f"{controller.name}.u"
-    for block in actuators:
-        connections.append([f"{block.name}.{block.input_labels[0]}", source])
-        source = f"{block.name}.{block.output_labels[0]}"
-    connections.append([f"{plant.name}.{own.get('u', 'u')}", source])
-    measured = {}
-    for state in states:
-        source = f"{plant.name}.{own.get(state, state)}"
-        for block in chains.get(state, []):
-            connections.append([f"{block.name}.{block.input_labels[0]}", source])
-            source = f"{block.name}.{block.output_labels[0]}"
-        connections.append([f"{controller.name}.{state}", source])
-        if chains.get(state):
-            measured[f"{state}_meas"] = source
-    for signal in controller.input_labels:
-        if not _STATE.match(signal) and reference is not None:
-            connections.append([f"{controller.name}.{signal}", f"{reference.name}.{signal}"])
-    blocks += actuators + [b for chain in chains.values() for b in chain]
+    if not missing:
+        return
+    needed = [s for s in controller.input_labels if not _STATE.match(s)]
+    order = _reference_order(needed)
+    how = (
+        f"build the reference with order={order} (its x1d and {order} derivatives)"
+        if order is not None
+        else "give a reference that provides them"
+    )
+    raise ValueError(
+        f"controller {controller.name!r} needs {missing}, which the reference does not "
+        f"provide (it provides {ref_signals}); {how}"
+    )
+
+
+def _check_distinct(blocks) -> None:
+    """No two blocks of a loop of one name."""
     names = [b.name for b in blocks]
     twice = sorted({nm for nm in names if names.count(nm) > 1})
     if twice:
         raise ValueError(f"blocks {twice} appear twice in the loop: give each its own name=")
-    internal_signals = [s for s in controller.output_labels if s != "u"]
-    x1 = f"{plant.name}.{own.get('x1', 'x1')}"
-    error = x1 if reference is None else [x1, f"-{reference.name}.x1d"]
-    ref_outputs = [] if reference is None else [f"{reference.name}.{s}" for s in ref_signals]
-    outlist = [f"{plant.name}.{own.get(s, s)}" for s in states] + [f"{controller.name}.u", error]
-    outputs = states + ["u", "e"]
-    if actuators:
-        outlist.append(f"{actuators[-1].name}.{actuators[-1].output_labels[0]}")
-        outputs.append("u_plant")
-    outlist += list(measured.values())
-    outputs += list(measured)
-    if internal:
-        outlist += ref_outputs + [f"{controller.name}.{s}" for s in internal_signals]
-        outputs += ref_signals + internal_signals
-    loop = ct.interconnect(
-        blocks,
-        connections=connections,
-        inplist=[],
-        outlist=outlist,
-        outputs=outputs,
-        name=name,
-        check_unused=False,
-    )
-    check(loop)  # clashing parameter names, discrete-time blocks: refused now, not at run time
-    offsets = dict(zip(names, np.cumsum([0] + [b.nstates for b in blocks[:-1]]).tolist()))
-    roles = LoopRoles(
-        plant=plant.name,
-        controller=controller.name,
-        reference=None if reference is None else reference.name,
-        actuators=tuple(b.name for b in actuators),
-        sensors=tuple(b.name for chain in chains.values() for b in chain),
-        plant_states=tuple(_plant_state_indices(plant, offsets[plant.name], library)),
-    )
-    return Loop.of(loop, roles)
+
+
+def _through(blocks, source: str) -> tuple[list, str]:
+    """The connections that pass ``source`` through ``blocks`` in turn, and what comes out."""
+    connections = []
+    for block in blocks:
+        connections.append([f"{block.name}.{block.input_labels[0]}", source])
+        source = f"{block.name}.{block.output_labels[0]}"
+    return connections, source
+
+
+@dataclass
+class _Parts:
+    """A loop's blocks by role, and how `closed_loop` wires them by signal name.
+
+    ``own`` maps the library's names of the plant's signals to its own;
+    ``states`` are x1..xn, ``chains`` the sensor blocks per state and
+    ``actuators`` the chain from the controller's u to the plant's input.
+    """
+
+    plant: ct.InputOutputSystem
+    controller: ct.InputOutputSystem
+    reference: ct.InputOutputSystem | None
+    own: dict
+    states: list[str]
+    chains: dict[str, list]
+    actuators: list
+
+    def plant_signal(self, signal: str) -> str:
+        """The plant's port of the library's signal ``signal``."""
+        return f"{self.plant.name}.{self.own.get(signal, signal)}"
+
+    def sensors(self) -> list:
+        return [b for chain in self.chains.values() for b in chain]
+
+    def blocks(self) -> list:
+        """Every block of the loop: plant, controller, reference, actuators, sensors."""
+        roles = [self.plant, self.controller] + ([] if self.reference is None else [self.reference])
+        return roles + self.actuators + self.sensors()
+
+    def connections(self) -> tuple[list, dict[str, str]]:
+        """The loop's connections, and the measured states (``x{k}_meas`` -> its port)."""
+        connections, source = _through(self.actuators, f"{self.controller.name}.u")
+        connections.append([self.plant_signal("u"), source])
+        measured = {}
+        for state in self.states:
+            chain, source = _through(self.chains.get(state, []), self.plant_signal(state))
+            connections += chain + [[f"{self.controller.name}.{state}", source]]
+            if self.chains.get(state):
+                measured[f"{state}_meas"] = source
+        if self.reference is not None:
+            connections += [
+                [f"{self.controller.name}.{signal}", f"{self.reference.name}.{signal}"]
+                for signal in self.controller.input_labels
+                if not _STATE.match(signal)
+            ]
+        return connections, measured
+
+    def outputs(self, measured: dict[str, str], internal: bool) -> list[tuple]:
+        """The loop's outputs as (what it reads, its name): x1..xn, u, e, then the others."""
+        x1 = self.plant_signal("x1")
+        error = x1 if self.reference is None else [x1, f"-{self.reference.name}.x1d"]
+        out = [(self.plant_signal(s), s) for s in self.states]
+        out += [(f"{self.controller.name}.u", "u"), (error, "e")]
+        if self.actuators:
+            last = self.actuators[-1]
+            out.append((f"{last.name}.{last.output_labels[0]}", "u_plant"))
+        out += [(source, signal) for signal, source in measured.items()]
+        if internal:
+            if self.reference is not None:
+                out += [(f"{self.reference.name}.{s}", s) for s in self.reference.output_labels]
+            out += [
+                (f"{self.controller.name}.{s}", s)
+                for s in self.controller.output_labels
+                if s != "u"
+            ]
+        return out
+
+    def roles(self) -> LoopRoles:
+        """What each block is, and where the plant's states sit in the loop's state."""
+        blocks = self.blocks()
+        names = [b.name for b in blocks]
+        offsets = dict(zip(names, np.cumsum([0] + [b.nstates for b in blocks[:-1]]).tolist()))
+        library = {v: k for k, v in self.own.items()}
+        return LoopRoles(
+            plant=self.plant.name,
+            controller=self.controller.name,
+            reference=None if self.reference is None else self.reference.name,
+            actuators=tuple(b.name for b in self.actuators),
+            sensors=tuple(b.name for b in self.sensors()),
+            plant_states=tuple(_plant_state_indices(self.plant, offsets[self.plant.name], library)),
+        )
 
 
 def _chain(role: str, blocks) -> list:
