@@ -28,6 +28,7 @@ import control as ct
 import numpy as np
 
 from . import _expr as ex
+from ._trace import TracedTerm
 
 Rule = Callable[[str, object], float]
 
@@ -91,7 +92,7 @@ class Builder:
         if _is_sympy(term):
             names = symbols if symbols is not None else [f"x{k}" for k in range(1, len(args) + 1)]
             return self.let(ex.from_sympy(term, dict(zip(names, args))), "term")
-        if isinstance(term, ex.TracedTerm):  # a callable whose arithmetic was traced
+        if isinstance(term, TracedTerm):  # a callable whose arithmetic was traced
             return self.let(term.at(args), "term")
         return self.let(self.opaque(term, args, "x"), "term")
 

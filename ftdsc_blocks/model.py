@@ -8,6 +8,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from . import _expr as ex
+from . import _trace as tr
 from ._checks import _finite_at, _integer, _nonnegative
 from .blocks import LibraryBlock, Spec
 
@@ -231,7 +232,7 @@ class _SympyTerm:
 
 
 def _traced(fun, i: int):
-    """``fun`` as a `TracedTerm` where its tree (`ftdsc_blocks._expr.trace`) gives its
+    """``fun`` as a `TracedTerm` where its tree (`ftdsc_blocks._trace.trace`) gives its
     numbers (to 1e-13 at the origin and at 16 random points), else ``fun`` itself: a call.
 
     A term written with arithmetic and numpy's functions on ``x[k]`` is then
@@ -240,8 +241,8 @@ def _traced(fun, i: int):
     """
     names = [f"x{k}" for k in range(1, i + 1)]
     try:
-        tree = ex.trace(fun, names)
-    except ex.Untraceable:
+        tree = tr.trace(fun, names)
+    except tr.Untraceable:
         return fun
     from .blocks import python_namespace
 
@@ -263,7 +264,7 @@ def _traced(fun, i: int):
             continue
         if not abs(got - want) <= 1e-13 * max(1.0, abs(want)):
             return fun
-    return ex.TracedTerm(fun, tree, names)
+    return tr.TracedTerm(fun, tree, names)
 
 
 def _term(model: StrictFeedbackModel, kind: str, i: int):

@@ -20,7 +20,7 @@ MAX_LINES = 600
 
 #: Modules known to be longer than `MAX_LINES`. Any other module over the limit
 #: fails the test; split it instead of adding it here.
-LONG_MODULES = frozenset({f"{PACKAGE}.simulation", f"{PACKAGE}._expr"})
+LONG_MODULES = frozenset({f"{PACKAGE}.simulation"})
 
 
 def module_name(path: Path) -> str:

@@ -1,7 +1,7 @@
 """Model terms given as Python callables: traced into trees where their arithmetic allows.
 
 A term written with arithmetic and numpy's functions on ``x[k]`` is recorded
-by calling it on tracers (`ftdsc_blocks._expr.trace`) and inlined like a
+by calling it on tracers (`ftdsc_blocks._trace.trace`) and inlined like a
 sympy term; anything else (a branch, ``math``, whole-array arithmetic, a
 function without a tree) stays a call. Checked against the callables
 themselves, at random points and over whole runs.
@@ -15,6 +15,7 @@ import pytest
 
 import ftdsc_blocks as fb
 from ftdsc_blocks import _expr as ex
+from ftdsc_blocks import _trace as tr
 
 #: every form of a callable term in the README, the guide, the notebooks and the tests
 TRACED = {
@@ -58,7 +59,7 @@ def model_with(fun, i):
 def test_the_callable_forms_are_traced_and_equal_the_callables(name):
     fun, i = TRACED[name]
     term = model_with(fun, i).nominal[i - 1]
-    assert isinstance(term, ex.TracedTerm), name
+    assert isinstance(term, tr.TracedTerm), name
     code = compile(ex.emit(term.tree, "py"), name, "eval")
     namespace = fb.blocks.python_namespace()
     rng = np.random.default_rng(11)
@@ -74,8 +75,8 @@ def test_what_cannot_be_traced_stays_a_call(name):
     fun, i = CALLS[name]
     term = model_with(fun, i).nominal[i - 1]
     assert term is fun, name
-    with pytest.raises(ex.Untraceable):
-        ex.trace(fun, [f"x{k}" for k in range(1, i + 1)])
+    with pytest.raises(tr.Untraceable):
+        tr.trace(fun, [f"x{k}" for k in range(1, i + 1)])
 
 
 def test_a_callable_whose_tree_would_give_other_numbers_stays_a_call():
@@ -135,5 +136,5 @@ def cubic(x):
 def test_a_traced_term_pickles():
     model = fb.StrictFeedbackModel(nominal=[cubic])
     again = pickle.loads(pickle.dumps(model))
-    assert isinstance(again.nominal[0], ex.TracedTerm)
+    assert isinstance(again.nominal[0], tr.TracedTerm)
     assert again.nominal[0](np.array([2.0])) == cubic(np.array([2.0])) == 6.0
