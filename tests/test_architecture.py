@@ -1,8 +1,10 @@
-"""The package's shape: no import cycle among its modules, no module too long to read.
+"""The package's shape: no import cycle among its modules, no module too long to read,
+no function too complex to read.
 
 The import graph is read from the source with `ast`, imports inside
 functions included (a lazy import closes a cycle as surely as one at the top:
-it only moves the failure to the first call).
+it only moves the failure to the first call). Complexity is radon's
+cyclomatic complexity (``radon cc``), of every function, method and closure.
 """
 
 from __future__ import annotations
@@ -21,6 +23,19 @@ MAX_LINES = 600
 #: Modules known to be longer than `MAX_LINES`. Any other module over the limit
 #: fails the test; split it instead of adding it here.
 LONG_MODULES = frozenset({f"{PACKAGE}.simulation"})
+
+
+#: The worst radon grade a function may have: D, a cyclomatic complexity of at most 30.
+MAX_GRADE = "D"
+
+#: Functions known to be graded worse than `MAX_GRADE`. Any other function over the limit
+#: fails the test; split it instead of adding it here.
+COMPLEX_FUNCTIONS = frozenset(
+    {
+        f"{PACKAGE}.simulation.simulate",  # to be split
+        f"{PACKAGE}.engine.lower.Program._leaf",  # to be split
+    }
+)
 
 
 def module_name(path: Path) -> str:
@@ -115,6 +130,38 @@ def line_counts() -> dict[str, int]:
     return {name: len(path.read_text().splitlines()) for name, path in modules().items()}
 
 
+def _functions(blocks, prefix: str = ""):
+    """(qualified name, complexity) of every function among radon's blocks, nested ones too."""
+    from radon.visitors import Class
+
+    for block in blocks:
+        name = prefix + block.name
+        if isinstance(block, Class):
+            yield from _functions([*block.methods, *block.inner_classes], name + ".")
+        else:
+            yield name, block.complexity
+            yield from _functions(block.closures, name + ".")
+
+
+def complexities(source: str, module: str) -> dict[str, int]:
+    """Each function of a module's source by qualified name: its radon complexity."""
+    from radon.complexity import cc_visit
+
+    # cc_visit lists a class's methods after it as well; walk from the top-level blocks only
+    top = [b for b in cc_visit(source) if getattr(b, "classname", None) is None]
+    out: dict[str, int] = {}
+    for name, cc in _functions(top, module + "."):
+        out[name] = max(cc, out.get(name, 0))  # one name defined twice: the worse
+    return out
+
+
+def package_complexities() -> dict[str, int]:
+    out: dict[str, int] = {}
+    for name, path in modules().items():
+        out |= complexities(path.read_text(), name)
+    return out
+
+
 def test_no_import_cycle_among_the_packages_modules():
     assert cycles(import_graph()) == []
 
@@ -139,3 +186,39 @@ def test_the_engine_is_a_package_of_short_modules(name):
     counts = line_counts()
     parts = {m: n for m, n in counts.items() if m == name or m.startswith(name + ".")}
     assert len(parts) > 1 and max(parts.values()) <= 400, parts
+
+
+def test_no_new_function_over_the_complexity_limit():
+    from radon.complexity import cc_rank
+
+    graded = {name: (cc, cc_rank(cc)) for name, cc in package_complexities().items()}
+    over = {name: g for name, g in graded.items() if g[1] > MAX_GRADE}
+    new = {name: g for name, g in over.items() if name not in COMPLEX_FUNCTIONS}
+    assert not new, f"graded worse than {MAX_GRADE} by radon (split them): {new}"
+    stale = {name: graded.get(name) for name in COMPLEX_FUNCTIONS - set(over)}
+    assert not stale, f"now {MAX_GRADE} or better, or gone: drop {stale} from COMPLEX_FUNCTIONS"
+
+
+def test_the_complexity_walk_sees_methods_closures_and_nested_classes():
+    branches = "".join(f"    if x == {k}:\n        x += 1\n" for k in range(40))
+    source = f"""
+def top(x):
+{branches}    def inner(y):
+        return y if y else -y
+    return x
+
+class Outer:
+    def method(self, x):
+        return x or 1
+
+    class Inner:
+        def deep(self):
+            return 1
+"""
+    found = complexities(source, "m")
+    assert found == {
+        "m.top": 41,
+        "m.top.inner": 2,
+        "m.Outer.method": 2,
+        "m.Outer.Inner.deep": 1,
+    }
