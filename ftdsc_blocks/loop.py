@@ -250,11 +250,16 @@ class _Parts:
             ]
         return connections, measured
 
-    def outputs(self, measured: dict[str, str], internal: bool) -> list[tuple]:
-        """The loop's outputs as (what it reads, its name): x1..xn, u, e, then the others."""
+    def outputs(
+        self, measured: dict[str, str], internal: bool
+    ) -> list[tuple[str | list[str], str]]:
+        """The loop's outputs as (what it reads, its name): x1..xn, u, e, then the others.
+
+        What an output reads is a port, or a list of them to add (e = x1 - x1d).
+        """
         x1 = self.plant_signal("x1")
         error = x1 if self.reference is None else [x1, f"-{self.reference.name}.x1d"]
-        out = [(self.plant_signal(s), s) for s in self.states]
+        out: list[tuple[str | list[str], str]] = [(self.plant_signal(s), s) for s in self.states]
         out += [(f"{self.controller.name}.u", "u"), (error, "e")]
         if self.actuators:
             last = self.actuators[-1]
