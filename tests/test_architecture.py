@@ -22,7 +22,7 @@ MAX_LINES = 600
 
 #: Modules known to be longer than `MAX_LINES`. Any other module over the limit
 #: fails the test; split it instead of adding it here.
-LONG_MODULES = frozenset({f"{PACKAGE}.simulation"})
+LONG_MODULES: frozenset = frozenset()
 
 
 #: The worst radon grade a function may have: D, a cyclomatic complexity of at most 30.
@@ -30,12 +30,7 @@ MAX_GRADE = "D"
 
 #: Functions known to be graded worse than `MAX_GRADE`. Any other function over the limit
 #: fails the test; split it instead of adding it here.
-COMPLEX_FUNCTIONS = frozenset(
-    {
-        f"{PACKAGE}.simulation.simulate",  # to be split
-        f"{PACKAGE}.engine.lower.Program._leaf",  # to be split
-    }
-)
+COMPLEX_FUNCTIONS: frozenset = frozenset()
 
 
 def module_name(path: Path) -> str:
@@ -222,3 +217,19 @@ class Outer:
         "m.Outer.method": 2,
         "m.Outer.Inner.deep": 1,
     }
+
+
+def test_every_subpackage_is_in_the_distribution():
+    """pyproject's package list finds every package of the source tree (a wheel holds them)."""
+    import tomllib
+
+    from setuptools import find_packages
+
+    config = tomllib.loads((ROOT.parent / "pyproject.toml").read_text())
+    include = config["tool"]["setuptools"]["packages"]["find"]["include"]
+    found = set(find_packages(str(ROOT.parent), include=include))
+    on_disk = {module_name(p.parent / "__init__.py") for p in ROOT.rglob("__init__.py")}
+    assert on_disk <= found, f"not in the distribution: {sorted(on_disk - found)}"
+    data = config["tool"]["setuptools"]["package-data"][PACKAGE]
+    headers = sorted(p.name for p in (ROOT / "_csrc").glob("*.h"))
+    assert headers and "_csrc/*.h" in data  # the C integrators that generated code includes
