@@ -12,12 +12,12 @@ min of the reference).
 
 Settings:
 
-- ``default``: ``fb.simulate(loop, t, x0, engine="python")`` with nothing
-  else: LSODA at the loop's hints (FTDSC asks for rtol = atol = 1e-7), FTS's
-  hint fixed-step RK4 at 2.5e-4 s; what the library's default run computes
-  (``engine="auto"`` is the same run: it takes C only for RK45, DOP853 and
-  RK4, so for FTS's hinted RK4 the default run is in C, the same
-  trajectory to round-off);
+- ``default``: ``fb.simulate(loop, t, x0)`` with nothing else, what the
+  library's default run computes on a machine with a C compiler: DOP853 at
+  rtol = atol = 1e-9 in C, or FTS's hint, fixed-step RK4 at 2.5e-4 s (in C);
+- ``default (python)``: ``engine="python"``, the default run on a machine
+  without a compiler: LSODA at the loop's hints (FTDSC asks for rtol = atol
+  = 1e-7), FTS's hinted RK4;
 - ``c DOP853 tol``, ``c RK45 tol``: ``engine="c"`` at rtol = atol = tol
   (DOP853 at 1e-11 against the 1e-12 reference also says how far the
   reference itself has converged);
@@ -52,6 +52,7 @@ CASES = {
 }
 
 SETTINGS = {
+    "default": dict(),
     "default (python)": dict(engine="python"),
     "c DOP853 1e-8": dict(engine="c", method="DOP853", rtol=1e-8, atol=1e-8),
     "c DOP853 1e-9": dict(engine="c", method="DOP853", rtol=1e-9, atol=1e-9),
@@ -96,7 +97,7 @@ def main(argv=None):
                 f"RK4 (step {o['max_step']:g} s)"
                 if o["method"] == "RK4"
                 else f"{o['method']} {o['rtol']:g}/{o['atol']:g}"
-            )
+            ) + f" ({resp.engine})"
             cpu = 1e3 * float(np.median(times[label]))
             print(
                 f"| {name} | {label} | {what} | {error(resp, ref):.2g} | {cpu:.1f} | {resp.nfev} |"
