@@ -53,7 +53,7 @@ from .fts import EQ50_BETA, fts_controller, fts_exponents
 from .linearization import LinearizationError, linearize, operating_point
 from .loop import Loop, LoopRoles, closed_loop, initial_state
 from .metrics import settling_time, signal, tracking_metrics
-from .model import StrictFeedbackModel, StrictFeedbackPlant, plant
+from .model import ModelTerm, StrictFeedbackModel, StrictFeedbackPlant, plant
 from .oscillation import Oscillation, oscillation_metrics, steady_oscillation
 from .plants import (
     PLANTS,
@@ -157,6 +157,7 @@ __all__ = [  # sorted; tests/test_docs.py checks it and that every name has its 
     "max_sampling_period",
     "measured_surface_settling",
     "measurement_noise",
+    "ModelTerm",
     "monte_carlo",
     "moore_greitzer",
     "operating_point",

@@ -141,22 +141,10 @@ def derive_backstepping(model: StrictFeedbackModel) -> BacksteppingLaw:
     if not isinstance(model, StrictFeedbackModel):
         raise TypeError(f"model must be a StrictFeedbackModel, got {type(model).__name__}")
     n = model.order
-    f = []
-    for i, (numeric, expr) in enumerate(zip(model.nominal, model.symbolic["nominal"]), 1):
-        if numeric is not None and expr is None:
-            raise TypeError(
-                f"nominal[{i - 1}] (f{i}^0) is a Python callable, which sympy cannot "
-                "differentiate; describe it as a sympy expression of x1..x{i}"
-            )
-        f.append(sympy.Integer(0) if expr is None else expr)
-    g: list = []  # known control gains g_i (None: 1, and the expressions stay as without)
-    for i, (numeric, expr) in enumerate(zip(model.gains, model.symbolic["gains"]), 1):
-        if numeric is not None and expr is None:
-            raise TypeError(
-                f"gains[{i - 1}] (g{i}) is a Python callable, which sympy cannot differentiate; "
-                f"describe it as a sympy expression of x1..x{i}"
-            )
-        g.append(expr)
+    f = [_expression(model, "nominal", i, f"f{i + 1}^0") for i in range(n)]
+    f = [sympy.Integer(0) if expr is None else expr for expr in f]
+    # known control gains g_i (None: 1, and the expressions stay as without)
+    g = [_expression(model, "gains", i, f"g{i + 1}") for i in range(n)]
     x = sympy.symbols(f"x1:{n + 1}")
     r = sympy.symbols(reference_signal_names(n))
     c = sympy.symbols(f"K1:{n + 1}")
@@ -187,6 +175,19 @@ def derive_backstepping(model: StrictFeedbackModel) -> BacksteppingLaw:
         z.append(zi)
         alpha.append(ai)
     return BacksteppingLaw(n, x, tuple(r), c, alpha, z)
+
+
+def _expression(model: StrictFeedbackModel, kind: str, i: int, symbol: str):
+    """The sympy expression of term i (0-based) of a model, None for zero; a callable is refused."""
+    term = model.term(kind, i)
+    if term is None:
+        return None
+    if term.expr is None:
+        raise TypeError(
+            f"{kind}[{i}] ({symbol}) is a Python callable, which sympy cannot "
+            f"differentiate; describe it as a sympy expression of x1..x{i + 1}"
+        )
+    return term.expr
 
 
 class _BacksteppingSpec(Spec):

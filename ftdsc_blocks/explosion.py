@@ -57,8 +57,8 @@ def surface_law_size(model: StrictFeedbackModel, kind: str = "ftdsc") -> int:
     sig = sympy.Function("sig")
     sizes = []
     for i in range(1, model.order + 1):
-        expr = model.symbolic["nominal"][i - 1]
-        f = sympy.Integer(0) if expr is None else expr
+        term = model.term("nominal", i - 1)
+        f = sympy.Integer(0) if term is None or term.expr is None else term.expr
         target = (
             sympy.symbols(reference_signal_names(1))
             if i == 1

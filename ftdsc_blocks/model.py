@@ -31,8 +31,14 @@ class StrictFeedbackModel:
     named ``x1..xi``, or ``None`` for zero. The plant block simulates
     ``f^0 + Δf``; the controllers use only ``f^0`` and ``ρ``. Sympy terms
     serve both the numeric blocks (compiled once with ``sympy.lambdify``) and
-    symbolic derivations (`backstepping_controller`); they are kept in
-    ``.symbolic``.
+    symbolic derivations (`backstepping_controller`).
+
+    Each term is stored once, as a `ModelTerm` (`term`): its sympy
+    expression or its callable, the callable of a sympy term derived from
+    the expression. ``.nominal``, ``.uncertainty``, ``.bounds`` and
+    ``.gains`` (the callables, None for zero) and ``.symbolic`` (kind ->
+    the sympy expressions, None where a term has none) are read-only views
+    of those records.
 
     Parameters
     ----------
@@ -81,14 +87,11 @@ class StrictFeedbackModel:
     ...                              bounds=[x1**2, None, None])
     >>> sym.symbolic["bounds"][0], float(sym.bounds[0](np.array([3.0])))
     (x1**2, 9.0)
+    >>> sym.term("bounds", 0).expr is sym.symbolic["bounds"][0]
+    True
     """
 
     order: int
-    nominal: tuple[Term | None, ...]
-    uncertainty: tuple[Term | None, ...]
-    bounds: tuple[Term | None, ...]
-    gains: tuple[Term | None, ...]
-    symbolic: dict[str, tuple]
 
     def __init__(
         self,
@@ -123,25 +126,80 @@ class StrictFeedbackModel:
         if n < 1:
             raise ValueError("the model needs at least one state (order n >= 1)")
         self.order = n
-        self.symbolic = {}
-        for name in _TERM_SYMBOLS:
-            terms = [_check_term(name, i, t) for i, t in enumerate(given.get(name, [None] * n), 1)]
-            setattr(self, name, tuple(numeric for numeric, _ in terms))  # nominal, ...
-            self.symbolic[name] = tuple(expr for _, expr in terms)
+        self._terms: dict[str, tuple[ModelTerm | None, ...]] = {
+            name: tuple(
+                _check_term(name, i, t) for i, t in enumerate(given.get(name, [None] * n), 1)
+            )
+            for name in _TERM_SYMBOLS
+        }
+
+    def term(self, kind: str, i: int) -> ModelTerm | None:
+        """Term ``i`` (0-based) of one kind, as stored: a `ModelTerm`, or None for zero.
+
+        Parameters
+        ----------
+        kind : {"nominal", "uncertainty", "bounds", "gains"}
+            Which list.
+        i : int
+            0-based index: ``term("nominal", 0)`` is f_1^0.
+
+        Returns
+        -------
+        ModelTerm or None
+
+        Examples
+        --------
+        >>> import sympy as sp, ftdsc_blocks as fb
+        >>> x1 = sp.Symbol("x1")
+        >>> m = fb.StrictFeedbackModel(nominal=[x1**2, None])
+        >>> m.term("nominal", 0).expr, m.term("nominal", 1)
+        (x1**2, None)
+        """
+        if kind not in self._terms:
+            raise ValueError(f"kind must be one of {sorted(self._terms)}, got {kind!r}")
+        return self._terms[kind][i]
+
+    def _callables(self, kind: str) -> tuple[Term | None, ...]:
+        return tuple(None if t is None else t.fun for t in self._terms[kind])
+
+    @property
+    def nominal(self) -> tuple[Term | None, ...]:
+        """The known parts ``f_i^0`` as callables of ``(x1..xi)`` (None for zero)."""
+        return self._callables("nominal")
+
+    @property
+    def uncertainty(self) -> tuple[Term | None, ...]:
+        """The unknown parts ``Δf_i`` as callables (None for zero)."""
+        return self._callables("uncertainty")
+
+    @property
+    def bounds(self) -> tuple[Term | None, ...]:
+        """The bounds ``ρ_i`` as callables (None for zero)."""
+        return self._callables("bounds")
+
+    @property
+    def gains(self) -> tuple[Term | None, ...]:
+        """The known control gains ``g_i`` as callables (None for 1)."""
+        return self._callables("gains")
+
+    @property
+    def symbolic(self) -> dict[str, tuple]:
+        """Kind -> the terms' sympy expressions (None for zero or for a callable)."""
+        return {
+            kind: tuple(None if t is None else t.expr for t in terms)
+            for kind, terms in self._terms.items()
+        }
 
     def __repr__(self) -> str:
-        def name(term, expr):
-            if expr is None:
-                return getattr(term, "__name__", "f")
-            return str(float(expr)) if getattr(expr, "is_Number", False) else str(expr)
+        def name(t):
+            if t.expr is None:
+                return getattr(t.fun, "__name__", "f")
+            return str(float(t.expr)) if getattr(t.expr, "is_Number", False) else str(t.expr)
 
         def show(kind):
-            return [
-                None if t is None else name(t, expr)
-                for t, expr in zip(getattr(self, kind), self.symbolic[kind])
-            ]
+            return [None if t is None else name(t) for t in self._terms[kind]]
 
-        gains = any(g is not None for g in self.gains)
+        gains = any(g is not None for g in self._terms["gains"])
         return (
             f"StrictFeedbackModel(order={self.order}, nominal={show('nominal')}, "
             f"uncertainty={show('uncertainty')}, bounds={show('bounds')}"
@@ -149,22 +207,84 @@ class StrictFeedbackModel:
         )
 
 
-def _check_term(name: str, i: int, term):
-    """Check one model term; return ``(numeric callable or None, sympy expression or None)``."""
+class ModelTerm:
+    """One term ``f(x1..xi)`` of a `StrictFeedbackModel`, stored once.
+
+    A term given as a sympy expression keeps it as ``expr``, and its callable
+    ``fun`` is derived from it (``sympy.lambdify``, on first use); a term
+    given as a Python callable has ``expr = None`` and ``fun`` is the callable
+    (a `~ftdsc_blocks._expr.TracedTerm` where its arithmetic could be
+    traced). Calling the term calls ``fun``.
+
+    Parameters
+    ----------
+    i : int
+        How many states it reads (x1..xi).
+    expr : sympy.Expr, optional
+        The expression, of symbols named ``x1..xi``.
+    fun : callable, optional
+        The callable of the array ``(x1..xi)``; give it or ``expr``, not both.
+
+    Examples
+    --------
+    >>> import numpy as np, sympy as sp, ftdsc_blocks as fb
+    >>> x1 = sp.Symbol("x1")
+    >>> t = fb.StrictFeedbackModel(nominal=[x1**2 * sp.sin(x1)]).term("nominal", 0)
+    >>> t.expr, round(float(t(np.array([2.0]))), 6) == round(4 * float(np.sin(2.0)), 6)
+    (x1**2*sin(x1), True)
+    """
+
+    __slots__ = ("i", "expr", "_fun")
+
+    def __init__(self, i: int, *, expr=None, fun=None):
+        if (expr is None) == (fun is None):
+            raise ValueError("a model term is given by its sympy expression or its callable")
+        self.i, self.expr, self._fun = i, expr, fun
+
+    @property
+    def fun(self) -> Term:
+        """The callable of the array ``(x1..xi)`` (from ``expr`` when there is one)."""
+        if self._fun is None:
+            self._fun = _SympyTerm(self.expr, self.i)
+        return self._fun
+
+    @property
+    def inline(self):
+        """What a block inlines: the expression if there is one, else the callable."""
+        return self.fun if self.expr is None else self.expr
+
+    def __call__(self, x):
+        return self.fun(x)
+
+    def __reduce__(self):  # the derived callable is made again where it is unpickled
+        return (_term_of, (self.i, self.expr, None if self.expr is not None else self._fun))
+
+    def __repr__(self) -> str:
+        shown = self.expr if self.expr is not None else getattr(self._fun, "__name__", "f")
+        return f"ModelTerm({shown})"
+
+
+def _term_of(i, expr, fun) -> ModelTerm:
+    return ModelTerm(i, expr=expr, fun=fun)
+
+
+def _check_term(name: str, i: int, term) -> ModelTerm | None:
+    """One model term checked, as its record (None for zero, and for a gain of 1)."""
     label = f"{name}[{i - 1}] ({_TERM_SYMBOLS[name].format(i=i)})"
     if term is None:
-        return None, None
+        return None
     if name == "gains" and isinstance(term, (int, float, np.integer, np.floating)):
         import sympy  # a constant gain: a sympy number, inlined
 
         if isinstance(term, (bool, np.bool_)):
             raise TypeError(f"{label} must be a number, a callable or a sympy expression")
         if float(term) == 1.0:  # the default: the laws stay exactly the paper's
-            return None, None
+            return None
         term = sympy.Float(float(term))
     expr = _as_sympy(label, i, term)
     if expr is not None:
-        term = _lambdify_term(expr, i)
+        record = ModelTerm(i, expr=expr)
+        term = record.fun
     elif not callable(term):
         raise TypeError(
             f"{label} must be a callable of the array (x1..x{i}), a sympy expression "
@@ -172,13 +292,13 @@ def _check_term(name: str, i: int, term):
         )
     _finite_at(label, term, np.zeros(i), "at the origin")
     if expr is None:
-        term = _traced(term, i)
+        record = ModelTerm(i, fun=_traced(term, i))
     if name == "gains" and float(term(np.zeros(i))) == 0.0:
         raise ValueError(
             f"{label} must be bounded away from zero (every law divides by it); "
             "at the origin it is 0"
         )
-    return term, expr
+    return record
 
 
 def _as_sympy(label: str, i: int, term):
@@ -206,11 +326,6 @@ def _as_sympy(label: str, i: int, term):
         )
     # the same symbols everywhere, whatever assumptions the user's symbols carry
     return term.subs({s: sympy.Symbol(s.name) for s in term.free_symbols})
-
-
-def _lambdify_term(expr, i: int):
-    """A numeric term ``f(x)`` of the array (x1..xi) from a sympy expression."""
-    return _SympyTerm(expr, i)
 
 
 class _SympyTerm:
@@ -267,9 +382,9 @@ def _traced(fun, i: int):
 
 
 def _term(model: StrictFeedbackModel, kind: str, i: int):
-    """Term i (0-based) of a model: its sympy expression if it has one, else its callable."""
-    expr = model.symbolic[kind][i]
-    return expr if expr is not None else getattr(model, kind)[i]
+    """Term i (0-based) of a model as a block inlines it (`ModelTerm.inline`), or None."""
+    record = model.term(kind, i)
+    return None if record is None else record.inline
 
 
 class _PlantSpec(Spec):

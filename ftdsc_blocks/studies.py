@@ -257,16 +257,17 @@ def random_uncertainty(
         phi = rng.uniform(0, 2 * np.pi, modes)
         terms.append(_Uncertainty(rho, a * scale, w, phi))
     return StrictFeedbackModel(
-        nominal=[_nominal(model, i) for i in range(model.order)],
+        nominal=[_given(model, "nominal", i) for i in range(model.order)],
         uncertainty=terms,
-        bounds=list(model.bounds),
-        gains=[_nominal(model, i, "gains") for i in range(model.order)],
+        bounds=[_given(model, "bounds", i) for i in range(model.order)],
+        gains=[_given(model, "gains", i) for i in range(model.order)],
     )
 
 
-def _nominal(model, i, kind="nominal"):
-    expr = model.symbolic[kind][i]
-    return expr if expr is not None else getattr(model, kind)[i]
+def _given(model, kind, i):
+    """Term i of a model as it was given: its sympy expression, else its callable (or None)."""
+    term = model.term(kind, i)
+    return None if term is None else term.inline
 
 
 class _Uncertainty:

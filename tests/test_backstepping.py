@@ -4,6 +4,7 @@ import sympy as sp
 from scipy.linalg import expm
 
 import ftdsc_blocks as fb
+from ftdsc_blocks.model import ModelTerm
 
 x1, x2 = sp.symbols("x1 x2")
 
@@ -145,7 +146,7 @@ def test_undifferentiable_term_is_a_clear_error(monkeypatch):
     """A term with a numeric form but no symbolic derivative (an undefined function)."""
     g = sp.Function("g")
     model = fb.StrictFeedbackModel(order=2)
-    monkeypatch.setattr(model, "symbolic", {**model.symbolic, "nominal": (g(x1), None)})
-    monkeypatch.setattr(model, "nominal", (lambda x: 0.0, None))
+    # the model refuses such a term when built; put one in its store of terms directly
+    monkeypatch.setitem(model._terms, "nominal", (ModelTerm(1, expr=g(x1)), None))
     with pytest.raises(ValueError, match="sympy cannot differentiate alpha1"):
         fb.derive_backstepping(model)

@@ -117,3 +117,73 @@ def test_laws_divide_by_the_known_gains():
     assert law2.output(0.0, [], [1.0, 3.0, 2.0, 0.5])[0] == pytest.approx((0.5 - 3.0 + 1.0) / 2)
     plant = fb.plant(model)
     assert plant.dynamics(0.0, [1.0, 3.0], [4.0]).tolist() == [6.0, 2 * 4.0 - 1.0]
+
+
+def test_a_sympy_term_and_its_callable_agree_at_random_points():
+    import sympy as sp
+
+    x1, x2 = sp.symbols("x1 x2")
+    model = fb.StrictFeedbackModel(
+        nominal=[x1**2 * sp.sin(x1), sp.exp(-x2) * x1],
+        bounds=[sp.Abs(x1) + 1, x1**2 + x2**2],
+        gains=[1 + x1**2, 3.0],
+    )
+    rng = np.random.default_rng(7)
+    for kind in ("nominal", "bounds", "gains"):
+        for i in range(2):
+            term = model.term(kind, i)
+            assert term.expr is model.symbolic[kind][i]
+            assert getattr(model, kind)[i] is term.fun
+            for x in rng.uniform(-3, 3, size=(20, i + 1)):
+                exact = float(term.expr.subs(dict(zip((x1, x2), x))).evalf(30))
+                assert term(x) == pytest.approx(exact, rel=1e-14, abs=1e-14)
+    # and the plant, which inlines the expressions, agrees with the callables
+    p = fb.plant(model)
+    for x in rng.uniform(-2, 2, size=(10, 2)):
+        u = 0.3
+        want = [
+            model.gains[0](x[:1]) * x[1] + model.nominal[0](x[:1]),
+            model.gains[1](x) * u + model.nominal[1](x),
+        ]
+        np.testing.assert_allclose(p.dynamics(0.0, x, [u]), want, rtol=1e-14)
+
+
+def test_each_term_is_stored_once_and_every_reader_reads_that_store():
+    import pickle
+
+    import sympy as sp
+
+    from ftdsc_blocks.model import ModelTerm
+
+    x1 = sp.Symbol("x1")
+    model = fb.StrictFeedbackModel(nominal=[x1**2, None])
+    assert set(vars(model)) == {"order", "_terms"}
+    for view in ("nominal", "uncertainty", "bounds", "gains", "symbolic"):
+        with pytest.raises(AttributeError):
+            setattr(model, view, None)
+    # one change to the store reaches the views, the plant, the laws and the derivation
+    model._terms["nominal"] = (ModelTerm(1, expr=x1**3), None)
+    x = np.array([2.0, 0.5])
+    assert model.nominal[0](x[:1]) == 8.0 and model.symbolic["nominal"][0] == x1**3
+    assert fb.plant(model).dynamics(0.0, x, [0.0]).tolist() == [0.5 + 8.0, 0.0]
+    # DSC's x2bar = x1d' - K s1 - f1^0: 0 - 1 (2 - 0) - 8
+    assert fb.dsc_law(model, 1, K=1.0).output(0.0, [], [2.0, 0.0, 0.0])[0] == -10.0
+    assert x1**3 in sp.preorder_traversal(fb.derive_backstepping(model).alpha[0])
+    again = pickle.loads(pickle.dumps(model))
+    assert again.symbolic == model.symbolic and again.nominal[0](x[:1]) == 8.0
+
+
+def test_no_library_module_reads_a_model_store_but_the_model():
+    """The views are for users; the library reads a term through `StrictFeedbackModel.term`."""
+    import ast
+    from pathlib import Path
+
+    package = Path(fb.__file__).parent
+    readers = []
+    for path in sorted(package.rglob("*.py")):
+        if path.name == "model.py" and path.parent == package:
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Attribute) and node.attr in ("symbolic", "_terms"):
+                readers.append(f"{path.relative_to(package)}:{node.lineno} .{node.attr}")
+    assert readers == []
