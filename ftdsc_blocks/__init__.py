@@ -37,7 +37,13 @@ from .cfb import cfb_controller
 from .dsc import dsc_controller, dsc_law
 from .engine import DiagramError
 from .explore import Explorer, explore
-from .explosion import FAMILIES, explosion_of_terms, plot_explosion, surface_law_size
+from .explosion import (
+    FAMILIES,
+    block_ops,
+    explosion_of_terms,
+    plot_explosion,
+    surface_law_size,
+)
 from .export import ExportError, export_c
 from .filterbench import FilterBench, filter_bench
 from .filters import (
@@ -99,6 +105,7 @@ __all__ = [  # sorted; tests/test_docs.py checks it and that every name has its 
     "BacksteppingLaw",
     "BatchResult",
     "Benchmark",
+    "block_ops",
     "c_cache_dir",
     "center_grid",
     "cfb_controller",

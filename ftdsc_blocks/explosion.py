@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import time
 
+from . import _expr as ex
 from .backstepping import backstepping_controller, derive_backstepping
+from .blocks import Spec
+from .dsc import dsc_controller, dsc_law
+from .ftdsc import ftdsc_controller, ftdsc_law
 from .model import StrictFeedbackModel
-from .references import reference_signal_names
 
 
 def _chain(n: int) -> StrictFeedbackModel:
@@ -27,6 +30,81 @@ FAMILIES = {
 }
 
 
+def block_ops(block, output: int | str = 0) -> int:
+    """Operations one output of a library block computes, counted on its own description.
+
+    The count walks the expression trees its `~ftdsc_blocks.blocks.Spec`
+    describes (``spec.local()``), with every named value inlined where it
+    is read, as one formula: each arithmetic operation, power, function
+    call, ``sig`` and call of a Python callable counts 1, variables and
+    constants 0. A model term given in sympy is inlined as the code sympy
+    prints for it; its operations are counted on that code the same way.
+
+    Parameters
+    ----------
+    block : LibraryBlock or Spec
+        The block (or its description).
+    output : int or str, optional
+        Which output, by index or name (default the first).
+
+    Returns
+    -------
+    int
+
+    Examples
+    --------
+    >>> import ftdsc_blocks as fb
+    >>> law = fb.dsc_law(fb.StrictFeedbackModel(order=2), 1, K=2.0)
+    >>> block_ops(law)    # x1d' - K1 (x1 - x1d): a product and two subtractions
+    3
+    >>> block_ops(law, "s1")
+    1
+    """
+    spec = getattr(block, "spec", block)
+    if not isinstance(spec, Spec):
+        raise TypeError(f"block must be a library block or a Spec, got {type(block).__name__}")
+    j = spec.outputs.index(output) if isinstance(output, str) else output
+    b = spec.local()
+    return _ops(b.outputs[j], dict(b.lets))
+
+
+def _ops(node: ex.Node, lets: dict) -> int:
+    if isinstance(node, ex.Var):
+        return _ops(lets[node.name], lets) if node.name in lets else 0
+    if isinstance(node, ex.Const):
+        return 0
+    if isinstance(node, ex.Raw):
+        return _printed_ops(node, lets)
+    return 1 + sum(_ops(child, lets) for child in node.children())
+
+
+def _printed_ops(node: ex.Raw, lets: dict) -> int:
+    """Operations of code printed by sympy, its fields counted as the trees they hold."""
+    import ast
+
+    fields = {f"_field{k}": value for k, value in enumerate(node.names.values())}
+    names = dict(zip(node.names, fields))
+    tree = ast.parse(node.texts["py"].format(**names), mode="eval")
+    count = 0
+    for item in ast.walk(tree):
+        if isinstance(item, ast.Name) and item.id in fields:
+            count += _ops(fields[item.id], lets)
+        elif isinstance(item, ast.UnaryOp) and isinstance(item.operand, ast.Constant):
+            continue  # a negative literal, as a constant of the trees
+        elif isinstance(item, (ast.BinOp, ast.UnaryOp, ast.Call, ast.Compare, ast.IfExp)):
+            count += 1
+        elif isinstance(item, ast.BoolOp):
+            count += len(item.values) - 1
+    return count
+
+
+#: The law blocks `surface_law_size` counts: kind -> block of step i of a model.
+_LAWS = {
+    "dsc": lambda model, i: dsc_law(model, i, K=1.0),
+    "ftdsc": lambda model, i: ftdsc_law(model, i, K=1.0, gamma=1.0),
+}
+
+
 def surface_law_size(model: StrictFeedbackModel, kind: str = "ftdsc") -> int:
     """Largest operation count of one step's surface law (eq. 14, 18, 22, 28).
 
@@ -35,45 +113,33 @@ def surface_law_size(model: StrictFeedbackModel, kind: str = "ftdsc") -> int:
 
         FTDSC: -f_i^0 - K_i sig(s_i, α) - γ_i s_i + x_id'     DSC: -f_i^0 - K_i s_i + x_id'
 
+    The count is that of the library's own law blocks (`dsc_law`,
+    `ftdsc_law` with a constant γ_i), on the trees their description
+    builds (`block_ops` of the output x̄_{i+1}, or u at step n).
+
     Parameters
     ----------
     model : StrictFeedbackModel
-        Nominal terms as sympy expressions (or None).
+        Its nominal terms f_i^0 and known gains g_i enter the laws.
     kind : {"ftdsc", "dsc"}
         Which law.
 
     Returns
     -------
     int
-        The largest sympy ``count_ops`` over the steps.
+        The largest count over the steps.
 
     Examples
     --------
     >>> surface_law_size(StrictFeedbackModel(order=5), "dsc")
     3
+    >>> surface_law_size(StrictFeedbackModel(order=5), "ftdsc")   # sig counts 1
+    7
     """
-    import sympy
-
-    sig = sympy.Function("sig")
-    sizes = []
-    for i in range(1, model.order + 1):
-        term = model.term("nominal", i - 1)
-        f = sympy.Integer(0) if term is None or term.expr is None else term.expr
-        target = (
-            sympy.symbols(reference_signal_names(1))
-            if i == 1
-            else sympy.symbols([f"x{i}d", f"x{i}d_dot"])
-        )
-        s = sympy.Symbol(f"x{i}") - target[0]
-        K, gamma, alpha = sympy.symbols(f"K{i} gamma{i} alpha")
-        if kind == "ftdsc":
-            law = -f - K * sig(s, alpha) - gamma * s + target[1]
-        elif kind == "dsc":
-            law = -f - K * s + target[1]
-        else:
-            raise ValueError(f"kind must be 'ftdsc' or 'dsc', got {kind!r}")
-        sizes.append(int(sympy.count_ops(law)))
-    return max(sizes)
+    if kind not in _LAWS:
+        raise ValueError(f"kind must be 'ftdsc' or 'dsc', got {kind!r}")
+    law = _LAWS[kind]
+    return max(block_ops(law(model, i)) for i in range(1, model.order + 1))
 
 
 def explosion_of_terms(
@@ -104,7 +170,8 @@ def explosion_of_terms(
         One row per family and n: ``ops_raw`` and ``ops_cse`` (sympy
         ``count_ops`` of u, raw and after common-subexpression elimination),
         ``derive_s`` (time to derive), and ``dsc_step_ops``,
-        ``ftdsc_step_ops`` (largest per-step surface law); with
+        ``ftdsc_step_ops`` (the largest per-step surface law, counted on
+        the law blocks' own trees: `surface_law_size`); with
         ``machine_code`` the C columns.
 
     Examples
@@ -143,9 +210,6 @@ def explosion_of_terms(
 
 def _controllers(model) -> dict:
     """The three designs with gains that build at any order (their costs do not depend on them)."""
-    from .dsc import dsc_controller
-    from .ftdsc import ftdsc_controller
-
     return {
         "bs": backstepping_controller(model, K=2.0),
         "dsc": dsc_controller(model, K=2.0, tau=0.01),
@@ -260,6 +324,9 @@ def c_cost(controller, n: int, compiler: str = "cc", calls: int = 100_000) -> di
 def plot_explosion(rows: list[dict], ax=None):
     """Operation counts against n (log scale): backstepping's u against one DSC and FTDSC step.
 
+    Backstepping's u is counted by sympy (`count_ops`), a DSC or FTDSC step
+    on its law block's trees (`block_ops`).
+
     With the machine-code columns (``explosion_of_terms(machine_code=True)``)
     a second panel shows nanoseconds per control step of the C of each design.
 
@@ -315,7 +382,7 @@ def plot_explosion(rows: list[dict], ax=None):
                     label=f"{what} ({family})",
                 )
     first.set_xlabel("order $n$")
-    first.set_ylabel("operation count (sympy count_ops)")
+    first.set_ylabel("operation count")
     first.set_title("Explosion of terms: backstepping vs one DSC / FTDSC step")
     first.grid(True, which="both", alpha=0.3)
     first.legend(fontsize=7)
