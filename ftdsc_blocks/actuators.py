@@ -53,12 +53,13 @@ class ActuatorBlock(LibraryBlock):
     (True, ['v'], ['y'], {'sat_limit': 2.0})
     """
 
-    recipe: tuple  # (factory, keywords) that built it
-
     def renamed(self, name: str, seed_offset: int = 0) -> ActuatorBlock:
         """The same block under another name (its parameters renamed with it).
 
-        A noise block gets the seed ``seed + seed_offset``: another draw.
+        Made from the block's own description (``.spec``): the same
+        arithmetic, and its parameters' current values under the new
+        prefix. A noise block gets the seed ``seed + seed_offset``: another
+        draw.
 
         Parameters
         ----------
@@ -70,7 +71,7 @@ class ActuatorBlock(LibraryBlock):
         Returns
         -------
         ActuatorBlock
-            A new block from the same factory and arguments.
+            A new block of the same class.
 
         Examples
         --------
@@ -78,31 +79,66 @@ class ActuatorBlock(LibraryBlock):
         >>> fb.saturation(2.0).renamed("sat2").params
         {'sat2_limit': 2.0}
         """
-        factory, kwargs = self.recipe
-        kwargs = dict(kwargs, name=name)
-        if "seed" in kwargs:
-            kwargs["seed"] = kwargs["seed"] + seed_offset
-        return factory(**kwargs)
+        spec = self.spec.renamed(_name(name), _integer("seed_offset", seed_offset))
+        values = {k: self.params[self.spec.param(k)] for k in self.spec.parameters}
+        return _block(spec, values, type(self))
+
+
+#: The finest step `quantizer` accepts.
+_FINEST_STEP = 1e-12
+
+
+def _quantizer_step(name: str, value) -> float:
+    """A quantizer's step: a real number of at least `_FINEST_STEP`."""
+    step = _positive(name, value)
+    if step < _FINEST_STEP:
+        raise ValueError(
+            f"{name} must be at least {_FINEST_STEP:g}, got {step:g}: a finer step quantizes "
+            "below the precision of double arithmetic for signals above 1e4 (use no quantizer)"
+        )
+    return step
 
 
 class _Siso(Spec):
+    """A one-input (``v``), one-output (``y``) block named ``name``.
+
+    ``parameters`` (a class attribute) maps each parameter's own name to its
+    rule; the block's parameter is ``{name}_{key}``. ``constants`` are
+    whatever else its arithmetic is made of; the spec under another name
+    (`renamed`) is made of the same.
+    """
+
     inputs, outputs = ("v",), ("y",)
+    parameters: dict = {}
 
     def __init__(self, name: str, **constants):
         self.name = name
         self.constants = constants
+        self.rules = {self.param(k): rule for k, rule in self.parameters.items()}
+
+    def param(self, key: str) -> str:
+        """The block's name of its parameter ``key``."""
+        return f"{self.name}_{key}"
 
     def p(self, b, key: str):
-        return b.p(f"{self.name}_{key}")
+        return b.p(self.param(key))
+
+    def renamed(self, name: str, seed_offset: int = 0) -> _Siso:
+        """The same description under another name (``seed_offset`` is for noise)."""
+        return type(self)(name, **self.constants)
 
 
 class _Saturation(_Siso):
+    parameters = {"limit": _positive}
+
     def build(self, b):
         limit = self.p(b, "limit")
         b.output(0, ex.call("min", ex.call("max", b.u[0], -limit), limit))
 
 
 class _DeadZone(_Siso):
+    parameters = {"width": _nonnegative}
+
     def build(self, b):
         v, w = b.u[0], self.p(b, "width")
         outside = b.let(ex.call("max", ex.call("abs", v) - w, 0.0), "outside")
@@ -110,6 +146,8 @@ class _DeadZone(_Siso):
 
 
 class _Quantizer(_Siso):
+    parameters = {"step": _quantizer_step}
+
     def build(self, b):
         q = self.p(b, "step")
         b.output(0, q * ex.call("floor", b.u[0] / q + 0.5))
@@ -117,6 +155,7 @@ class _Quantizer(_Siso):
 
 class _Lag(_Siso):
     states = ("y",)
+    parameters = {"tau": _positive}
 
     def build(self, b):
         (v,), (y,) = b.u, b.x
@@ -127,6 +166,7 @@ class _Lag(_Siso):
 
 class _RateLimit(_Siso):
     states = ("y",)
+    parameters = {"rate": _positive, "time_constant": _positive}
 
     def build(self, b):
         (v,), (y,) = b.u, b.x
@@ -138,49 +178,68 @@ class _RateLimit(_Siso):
 
 
 class _PadeDelay(_Siso):
-    """y = v(t - d), Padé: the states of the controllable realisation of its transfer function."""
+    """y = v(t - d), Padé: the states of the controllable realisation of its transfer function.
 
-    def __init__(self, name, order, A, B, C, D):
-        super().__init__(name, order=order)
-        self.states = tuple(f"q{j}" for j in range(1, order + 1))
-        self.A, self.B, self.C, self.D = A, B, C, D
+    ``A``, ``B``, ``C``, ``D`` are the realisation, ``delay`` the d it approximates.
+    """
+
+    def __init__(self, name, *, delay, A, B, C, D):
+        super().__init__(name, delay=delay, A=A, B=B, C=C, D=D)
+        self.states = tuple(f"q{j}" for j in range(1, len(A) + 1))
+
+    @property
+    def delay(self) -> float:
+        return self.constants["delay"]
 
     def build(self, b):
         v, q = b.u[0], b.x
+        A, B, C, D = (self.constants[k] for k in "ABCD")
         n = len(q)
         for i in range(n):
-            rate = ex.node(float(self.B[i])) * v
+            rate = ex.node(float(B[i])) * v
             for j in range(n):
-                if self.A[i][j]:
-                    rate = rate + float(self.A[i][j]) * q[j]
+                if A[i][j]:
+                    rate = rate + float(A[i][j]) * q[j]
             b.deriv(i, rate)
-        out = ex.node(float(self.D)) * v
+        out = ex.node(float(D)) * v
         for j in range(n):
-            if self.C[j]:
-                out = out + float(self.C[j]) * q[j]
+            if C[j]:
+                out = out + float(C[j]) * q[j]
         b.output(0, out)
 
 
 class _Noise(_Siso):
-    def __init__(self, name, frequencies, amplitudes, phases):
-        super().__init__(name, count=len(frequencies))
-        self.frequencies, self.amplitudes, self.phases = frequencies, amplitudes, phases
+    """``y = v + scale n(t)``, n the sum of sinusoids drawn from ``seed`` (`measurement_noise`)."""
+
+    parameters = {"scale": _real}
+
+    def __init__(self, name, *, std, bandwidth, seed, components):
+        super().__init__(name, std=std, bandwidth=bandwidth, seed=seed, components=components)
+        rng = np.random.default_rng(seed)
+        edges = np.arange(components) * bandwidth / components
+        self.frequencies = tuple(
+            float(f) for f in edges + rng.uniform(0, bandwidth / components, components)
+        )
+        self.phases = tuple(float(p) for p in rng.uniform(0, 2 * math.pi, components))
+        self.amplitude = std * math.sqrt(2.0 / components)
+
+    def renamed(self, name: str, seed_offset: int = 0) -> _Noise:
+        seed = _integer("seed", self.constants["seed"] + seed_offset, minimum=0)
+        return _Noise(name, **dict(self.constants, seed=seed))
 
     def build(self, b):
         scale = self.p(b, "scale")
         noise = None
-        for f, a, phi in zip(self.frequencies, self.amplitudes, self.phases):
-            term = a * ex.call("sin", (2 * math.pi * f) * b.t + phi)
+        for f, phi in zip(self.frequencies, self.phases):
+            term = self.amplitude * ex.call("sin", (2 * math.pi * f) * b.t + phi)
             noise = term if noise is None else noise + term
         b.output(0, b.u[0] + scale * noise)
 
 
-def _block(spec: _Siso, params: dict, name: str, recipe, cls=None) -> ActuatorBlock:
-    rules = {f"{name}_{k}": rule for k, (rule, _) in params.items()}
-    spec.rules = rules
-    block = (cls or ActuatorBlock)(spec, {f"{name}_{k}": v for k, (_, v) in params.items()}, name)
-    block.recipe = recipe
-    return block
+def _block(spec: _Siso, values: dict, cls=None) -> ActuatorBlock:
+    """The block of ``spec`` with ``values`` (parameter key -> default value)."""
+    params = {spec.param(k): v for k, v in values.items()}
+    return (cls or ActuatorBlock)(spec, params, spec.name)
 
 
 def _name(name):
@@ -210,9 +269,7 @@ def saturation(limit: float, *, name: str = "saturation") -> ActuatorBlock:
     >>> fb.saturation(2.0).output(0.0, [], [5.0]).tolist()
     [2.0]
     """
-    name = _name(name)
-    recipe = (saturation, {"limit": limit})
-    return _block(_Saturation(name), {"limit": (_positive, limit)}, name, recipe)
+    return _block(_Saturation(_name(name)), {"limit": limit})
 
 
 def dead_zone(width: float, *, name: str = "dead_zone") -> ActuatorBlock:
@@ -236,24 +293,7 @@ def dead_zone(width: float, *, name: str = "dead_zone") -> ActuatorBlock:
     >>> [float(fb.dead_zone(1.0).output(0.0, [], [v])[0]) for v in (-3.0, 0.5, 3.0)]
     [-2.0, 0.0, 2.0]
     """
-    name = _name(name)
-    recipe = (dead_zone, {"width": width})
-    return _block(_DeadZone(name), {"width": (_nonnegative, width)}, name, recipe)
-
-
-#: The finest step `quantizer` accepts.
-_FINEST_STEP = 1e-12
-
-
-def _quantizer_step(name: str, value) -> float:
-    """A quantizer's step: a real number of at least `_FINEST_STEP`."""
-    step = _positive(name, value)
-    if step < _FINEST_STEP:
-        raise ValueError(
-            f"{name} must be at least {_FINEST_STEP:g}, got {step:g}: a finer step quantizes "
-            "below the precision of double arithmetic for signals above 1e4 (use no quantizer)"
-        )
-    return step
+    return _block(_DeadZone(_name(name)), {"width": width})
 
 
 def quantizer(step: float, *, name: str = "quantizer") -> ActuatorBlock:
@@ -277,9 +317,7 @@ def quantizer(step: float, *, name: str = "quantizer") -> ActuatorBlock:
     >>> fb.quantizer(0.5).output(0.0, [], [1.3]).tolist()
     [1.5]
     """
-    name = _name(name)
-    recipe = (quantizer, {"step": step})
-    return _block(_Quantizer(name), {"step": (_quantizer_step, step)}, name, recipe)
+    return _block(_Quantizer(_name(name)), {"step": step})
 
 
 def actuator_lag(tau: float, *, name: str = "actuator_lag") -> ActuatorBlock:
@@ -303,9 +341,7 @@ def actuator_lag(tau: float, *, name: str = "actuator_lag") -> ActuatorBlock:
     >>> fb.actuator_lag(0.02).dynamics(0.0, [0.0], [1.0]).tolist()
     [50.0]
     """
-    name = _name(name)
-    recipe = (actuator_lag, {"tau": tau})
-    return _block(_Lag(name), {"tau": (_positive, tau)}, name, recipe)
+    return _block(_Lag(_name(name)), {"tau": tau})
 
 
 def rate_limit(
@@ -334,10 +370,7 @@ def rate_limit(
     >>> fb.rate_limit(10.0).dynamics(0.0, [0.0], [1.0]).tolist()   # capped at the rate
     [10.0]
     """
-    name = _name(name)
-    params = {"rate": (_positive, rate), "time_constant": (_positive, time_constant)}
-    recipe = (rate_limit, {"rate": rate, "time_constant": time_constant})
-    return _block(_RateLimit(name), params, name, recipe)
+    return _block(_RateLimit(_name(name)), {"rate": rate, "time_constant": time_constant})
 
 
 class InputDelay(ActuatorBlock):
@@ -360,7 +393,10 @@ class InputDelay(ActuatorBlock):
     (True, 0.05, 3)
     """
 
-    delay: float
+    @property
+    def delay(self) -> float:
+        """The delay d in seconds (from its description)."""
+        return self.spec.delay
 
 
 def input_delay(delay: float, *, order: int = 3, name: str = "input_delay") -> InputDelay:
@@ -413,11 +449,8 @@ def input_delay(delay: float, *, order: int = 3, name: str = "input_delay") -> I
                 f"delay = {delay:g} s is too short for a Pade approximation of order {order} in "
                 "double precision (its coefficients overflow); use delay=0 for no delay"
             )
-    spec = _PadeDelay(name, order, A.tolist(), B.tolist(), C.tolist(), D)
-    recipe = (input_delay, {"delay": delay, "order": order})
-    block = _block(spec, {}, name, recipe, cls=InputDelay)
-    block.delay = delay
-    return block
+    spec = _PadeDelay(name, delay=delay, A=A.tolist(), B=B.tolist(), C=C.tolist(), D=D)
+    return _block(spec, {}, InputDelay)
 
 
 def measurement_noise(
@@ -469,16 +502,5 @@ def measurement_noise(
     bandwidth = _positive("bandwidth", bandwidth)
     components = _integer("components", components, minimum=1)
     seed = _integer("seed", seed, minimum=0)
-    rng = np.random.default_rng(seed)
-    edges = np.arange(components) * bandwidth / components
-    frequencies = tuple(
-        float(f) for f in edges + rng.uniform(0, bandwidth / components, components)
-    )
-    phases = tuple(float(p) for p in rng.uniform(0, 2 * math.pi, components))
-    amplitude = std * math.sqrt(2.0 / components)
-    spec = _Noise(name, frequencies, (amplitude,) * components, phases)
-    recipe = (
-        measurement_noise,
-        {"std": std, "bandwidth": bandwidth, "seed": seed, "components": components},
-    )
-    return _block(spec, {"scale": (_real, 1.0)}, name, recipe)
+    spec = _Noise(name, std=std, bandwidth=bandwidth, seed=seed, components=components)
+    return _block(spec, {"scale": 1.0})

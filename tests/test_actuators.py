@@ -36,8 +36,7 @@ def test_dynamic_blocks_compute_their_rates():
 def test_input_delay_approximates_a_delay_at_low_frequencies():
     d = 0.05
     block = fb.input_delay(d, order=3)
-    A, B = np.array(block.spec.A), np.array(block.spec.B)
-    C, D = np.array(block.spec.C), block.spec.D
+    A, B, C, D = (np.array(block.spec.constants[k]) for k in "ABCD")
     for w in (0.5, 2.0, 10.0):  # |w d| <= 0.5: Padé 3 is within 1e-6 of exp(-j w d)
         H = C @ np.linalg.solve(1j * w * np.eye(3) - A, B) + D
         assert abs(H - np.exp(-1j * w * d)) < 1e-6
@@ -195,3 +194,48 @@ def test_a_lone_actuator_or_sensor_block_is_a_chain_of_one():
 def test_a_quantizer_far_beyond_its_range_fails_as_a_divergence_not_a_crash():
     q = fb.quantizer(1e-12)
     assert q.output(0.0, [], [float("inf")]).tolist() == [float("inf")]
+
+
+RENAMED_KINDS = {
+    "saturation": lambda: fb.saturation(1.5, name="act"),
+    "dead_zone": lambda: fb.dead_zone(0.3, name="act"),
+    "quantizer": lambda: fb.quantizer(0.25, name="act"),
+    "actuator_lag": lambda: fb.actuator_lag(0.05, name="act"),
+    "rate_limit": lambda: fb.rate_limit(3.0, time_constant=0.02, name="act"),
+    "input_delay": lambda: fb.input_delay(0.05, order=2, name="act"),
+    "measurement_noise": lambda: fb.measurement_noise(1e-2, 30.0, seed=5, name="act"),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(RENAMED_KINDS))
+def test_a_renamed_block_behaves_as_the_original(kind):
+    import control as ct
+
+    block = RENAMED_KINDS[kind]()
+    other = block.renamed("other")
+    assert type(other) is type(block) and other.name == "other" and not hasattr(other, "recipe")
+    assert other.params == {k.replace("act_", "other_", 1): v for k, v in block.params.items()}
+    assert other.nstates == block.nstates
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        t, x, v = rng.uniform(0, 3), rng.normal(size=block.nstates), rng.normal(size=1)
+        assert other.output(t, x, v).tolist() == block.output(t, x, v).tolist()
+        assert other.dynamics(t, x, v).tolist() == block.dynamics(t, x, v).tolist()
+    times = np.linspace(0.0, 1.0, 201)
+    drive = np.sin(7 * times) * 2
+    runs = [ct.input_output_response(b, times, drive) for b in (block, other)]
+    np.testing.assert_array_equal(runs[0].outputs, runs[1].outputs)
+    for name, rule in block.spec.rules.items():  # each renamed parameter obeys the same rule
+        assert other.spec.rules[name.replace("act_", "other_", 1)] is rule
+
+
+def test_a_renamed_noise_block_with_a_seed_offset_is_the_next_draw():
+    block = fb.measurement_noise(1e-2, 30.0, seed=5, name="act")
+    shifted = block.renamed("act_x2", seed_offset=2)
+    drawn = fb.measurement_noise(1e-2, 30.0, seed=7, name="act_x2")
+    t = np.linspace(0, 1, 50)
+    values = [[b.output(ti, [], [0.0])[0] for ti in t] for b in (block, shifted, drawn)]
+    assert values[1] == values[2] and values[0] != values[1]
+    with pytest.raises(ValueError, match="name must be an identifier"):
+        block.renamed("not a name")
+    assert fb.input_delay(0.05).renamed("d2").delay == 0.05
