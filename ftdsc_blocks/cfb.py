@@ -24,12 +24,11 @@ from collections.abc import Sequence
 
 import control as ct
 
-from . import _pc
 from ._checks import _default, _per_step, _positive
 from .blocks import LibraryBlock, Spec
 from .filters import command_filter
 from .model import StrictFeedbackModel, _term
-from .surface import _check_model, _filters
+from .surface import _check_model, _filters, _interconnect
 
 
 class _CfbSpec(Spec):
@@ -153,30 +152,13 @@ def cfb_controller(
         given = [k for k, v in (("omega", omega), ("zeta", zeta)) if v is not None]
         filters = _filters(n, [], filter, " and ".join(given) or None)
     steps = range(2, n + 1)
-    outlist = (
-        ["core.u"]
-        + [f"core.x{i}bar" for i in steps]
-        + [f"filter{i}.x{i}d" for i in steps]
-        + [f"core.e{i}" for i in range(1, n + 1)]
-        + [f"core.v{i}" for i in range(1, n + 1)]
-        + [[f"filter{i}.x{i}d", f"-core.x{i}bar"] for i in steps]
-    )
     outputs = (
-        ["u"]
-        + [f"x{i}bar" for i in steps]
-        + [f"x{i}d" for i in steps]
-        + [f"e{i}" for i in range(1, n + 1)]
-        + [f"v{i}" for i in range(1, n + 1)]
-        + [f"y{i}" for i in steps]
+        [("core.u", "u")]
+        + [(f"core.x{i}bar", f"x{i}bar") for i in steps]
+        + [(f"filter{i}.x{i}d", f"x{i}d") for i in steps]
+        + [(f"core.e{i}", f"e{i}") for i in range(1, n + 1)]
+        + [(f"core.v{i}", f"v{i}") for i in range(1, n + 1)]
+        + [([f"filter{i}.x{i}d", f"-core.x{i}bar"], f"y{i}") for i in steps]
     )
     inputs = [f"x{i}" for i in range(1, n + 1)] + ["x1d", "x1d_dot"]
-    return _pc.picklable(
-        ct.interconnect(
-            [core, *filters],
-            inplist=inputs,
-            inputs=inputs,
-            outlist=outlist,
-            outputs=outputs,
-            name=name,
-        )
-    )
+    return _interconnect([core, *filters], inputs, outputs, name)

@@ -181,24 +181,40 @@ def _dsc_interconnect(
     n = model.order
     filters = _filters(n, taus, factory, given)
     steps = range(2, n + 1)
-    outlist = (
+    own = (
         ["u"]
         + [f"s{i}" for i in range(1, n + 1)]
         + [f"x{i}bar" for i in steps]
         + [f"x{i}d" for i in steps]
         + [f"x{i}d_dot" for i in steps]
-        + [[f"filter{i}.x{i}d", f"-law{i - 1}.x{i}bar"] for i in steps]
     )
-    outputs = outlist[: 1 + n + 3 * (n - 1)] + [f"y{i}" for i in steps]
-    outlist += list(extra)
-    outputs += [path.rsplit(".", 1)[-1] for path in extra]
+    outputs = (
+        [(signal, signal) for signal in own]
+        + [([f"filter{i}.x{i}d", f"-law{i - 1}.x{i}bar"], f"y{i}") for i in steps]
+        + [(path, path.rsplit(".", 1)[-1]) for path in extra]
+    )
+    inputs = [f"x{i}" for i in range(1, n + 1)] + ["x1d", "x1d_dot"]
+    return _interconnect(laws + filters, inputs, outputs, name)
+
+
+def _interconnect(
+    blocks: list, inputs: list[str], outputs: list[tuple], name: str
+) -> ct.InterconnectedSystem:
+    """``blocks`` wired by signal name into one picklable block.
+
+    ``inputs`` are signal names, each an input of the whole under the same
+    name; ``outputs`` are ``(source, name)`` pairs, a source being a signal
+    (``"u"``, ``"core.u"``) or a list of them summed (``"-law1.x2bar"``
+    subtracts). python-control's parallel ``outlist``/``outputs`` are made
+    from the pairs.
+    """
     return _pc.picklable(
         ct.interconnect(
-            laws + filters,
-            inplist=[f"x{i}" for i in range(1, n + 1)] + ["x1d", "x1d_dot"],
-            inputs=[f"x{i}" for i in range(1, n + 1)] + ["x1d", "x1d_dot"],
-            outlist=outlist,
-            outputs=outputs,
+            blocks,
+            inplist=list(inputs),
+            inputs=list(inputs),
+            outlist=[source for source, _ in outputs],
+            outputs=[label for _, label in outputs],
             name=name,
         )
     )
