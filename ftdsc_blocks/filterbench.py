@@ -160,8 +160,9 @@ def filter_bench(
         Label -> ``filter(i) -> block`` factory (see ``filter=`` of
         `dsc_controller`), or None for the controller's own filters.
     controller : str, optional
-        A `CONTROLLERS` name whose factory takes ``filter=`` (``"dsc"``,
-        ``"ftdsc"``, ``"cfb"``).
+        A `CONTROLLERS` name whose entry takes ``filter=``
+        (``ControllerSpec.takes_filter``: ``"dsc"``, ``"ftdsc"``, ``"cfb"``,
+        ``"adaptive_dsc"``).
     reference : block, optional
         Default: the controller's constant reference at 0.
     plant_x0 : sequence of float, optional
@@ -196,8 +197,8 @@ def filter_bench(
     Raises
     ------
     ValueError
-        Before any run: a controller that takes no ``filter=`` (backstepping,
-        FTS), no filters, a transient not shorter than the horizon.
+        Before any run: a controller whose entry takes no ``filter=``
+        (backstepping, FTS), no filters, a transient not shorter than the horizon.
     StudyInterrupted
         On `KeyboardInterrupt`: ``.table`` holds the filters completed.
 
@@ -270,11 +271,11 @@ def _check_bench(model, filters, controller, metrics, horizon, transient, noise,
     if controller not in CONTROLLERS:
         raise ValueError(f"controller must be one of {sorted(CONTROLLERS)}, got {controller!r}")
     spec = CONTROLLERS[controller]
-    if not _takes_filter(spec.factory):
-        takers = sorted(name for name, c in CONTROLLERS.items() if _takes_filter(c.factory))
+    if not spec.takes_filter:
+        takers = sorted(name for name, c in CONTROLLERS.items() if c.takes_filter)
         raise ValueError(
-            f"controller {controller!r} has no filters to swap (its factory takes no filter=); "
-            f"the filter bench compares the filters of {takers}"
+            f"controller {controller!r} has no filters to swap (its entry says "
+            f"takes_filter=False); the filter bench compares the filters of {takers}"
         )
     if metrics is not None and not callable(metrics):
         raise TypeError(f"metrics must be a callable metrics(response) -> dict, got {metrics!r}")
@@ -297,16 +298,6 @@ def _columns(table):
     """``COLUMNS``, then what a user's metrics added."""
     extra = [c for c in table.columns if c not in COLUMNS and c != "_responses"]
     return table.reindex(columns=list(COLUMNS) + extra)
-
-
-def _takes_filter(factory) -> bool:
-    import inspect
-
-    try:
-        params = inspect.signature(factory).parameters.values()
-    except (TypeError, ValueError):
-        return False
-    return any(p.name == "filter" or p.kind is p.VAR_KEYWORD for p in params)
 
 
 class _BenchRun:

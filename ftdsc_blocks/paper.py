@@ -8,7 +8,6 @@ runs it. Decisions where the paper is silent are stated in each docstring.
 from __future__ import annotations
 
 import functools
-import inspect
 
 import numpy as np
 
@@ -178,7 +177,7 @@ def example_41(
     order = spec.reference_order(3)
     if order is None:
         raise ValueError(f"{controller!r} regulates to the origin; Example 4.1 tracks sin(2 pi t)")
-    if "tau" in inspect.signature(spec.factory).parameters:  # a dynamic surface controller
+    if spec.takes_tau:  # a dynamic surface controller
         gains["tau"] = tau
     model = example_41_model() if model is None else model
     reference = sine_reference(1.0, 1.0, order=max(order, 2))

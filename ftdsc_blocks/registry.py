@@ -25,7 +25,20 @@ The protocol a new controller follows (the conformance tests in
 - ``reference_order(n)`` says how many derivatives of x1d it reads (0: x1d
   alone; None: a regulator that reads no reference).
 
-Register one with ``fb.CONTROLLERS["name"] = fb.ControllerSpec(...)``.
+Register one with ``fb.CONTROLLERS["name"] = fb.ControllerSpec(...)``; the
+entry says whether its factory takes ``filter=`` (``takes_filter``, so the
+filter bench and `~ftdsc_blocks.plants.compare` can swap its filters) and
+``tau=`` (``takes_tau``, so the paper's examples can set its filters' time
+constant). Registering checks the entry on a small model
+(`ControllerSpec.check`) and refuses it, naming it and what failed, if it
+does not build there or does not keep the protocol above:
+
+>>> def broken(model, *, K=None, name="broken"):
+...     raise RuntimeError("no gains")
+>>> fb.CONTROLLERS["broken"] = fb.ControllerSpec(
+...     "broken", broken, "a controller that never builds", lambda n: 1, None, "none")
+Traceback (most recent call last):
+ValueError: controller 'broken' cannot be registered: factory(...) raised RuntimeError: no gains
 
 **The defaults are for stability on a chain of integrators, not for your
 plant.** Each entry's default gains are proven or checked on x_i' = x_{i+1},
@@ -40,6 +53,7 @@ controller that tracks (`~ftdsc_blocks.paper.PAPER_GAINS`,
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -52,6 +66,7 @@ from .cfb import DEFAULT_GAINS as _CFB_DEFAULTS
 from .cfb import cfb_controller
 from .dsc import DEFAULT_GAINS as _DSC_DEFAULTS
 from .dsc import dsc_controller
+from .filters import first_order_filter
 from .ftdsc import DEFAULT_GAINS as _FTDSC_DEFAULTS
 from .ftdsc import ftdsc_controller
 from .fts import DEFAULT_K as _FTS_DEFAULTS
@@ -60,7 +75,7 @@ from .loop import closed_loop
 from .model import StrictFeedbackModel, plant
 from .ppc import DEFAULT_GAINS as _PPC_DEFAULTS
 from .ppc import ppc_controller
-from .references import constant_reference
+from .references import constant_reference, reference_signal_names
 
 
 @dataclass(frozen=True)
@@ -83,15 +98,27 @@ class ControllerSpec:
         every order).
     defaults : str
         The default gains and why they hold.
+    takes_filter : bool, optional
+        Whether the factory takes ``filter=`` (a factory ``filter(i) ->
+        block`` for its filters 2..n, as `dsc_controller`): the studies that
+        swap filters (`filter_bench`, `~ftdsc_blocks.plants.compare`) swap
+        them only where this is True. Default False (the controller keeps
+        its own, or has none).
+    takes_tau : bool, optional
+        Whether the factory takes ``tau=``, the time constants of its
+        first-order filters (`~ftdsc_blocks.paper.example_41` sets it).
+        Default False.
 
     Examples
     --------
     >>> import ftdsc_blocks as fb
     >>> spec = fb.CONTROLLERS["backstepping"]
-    >>> spec.reference_order(3), spec.default_orders
-    (3, None)
+    >>> spec.reference_order(3), spec.default_orders, spec.takes_filter
+    (3, None, False)
     >>> spec(fb.StrictFeedbackModel(order=2), K=3.0).params
     {'K1': 3.0, 'K2': 3.0}
+    >>> fb.CONTROLLERS["dsc"].takes_filter, fb.CONTROLLERS["dsc"].takes_tau
+    (True, True)
     """
 
     name: str
@@ -100,10 +127,75 @@ class ControllerSpec:
     reference_order: Callable[[int], int | None]
     default_orders: range | None
     defaults: str
+    takes_filter: bool = False
+    takes_tau: bool = False
 
     def __call__(self, model: StrictFeedbackModel, **gains) -> ct.InputOutputSystem:
         """The controller for ``model`` (default gains unless given)."""
         return self.factory(model, **gains)
+
+    def check(self, label: str | None = None) -> None:
+        """Build the controller on a small model and check it keeps the registry's protocol.
+
+        On ``StrictFeedbackModel(order=2)`` (or the smallest order of
+        ``default_orders`` if 2 is not in it): the factory builds with its
+        defaults, the block has inputs ``x1..xn`` and the reference signals
+        ``reference_order`` says, and first output ``u``; with
+        ``takes_filter`` it builds with ``filter=`` too, with ``takes_tau``
+        with ``tau=``. Registering an entry in `CONTROLLERS` runs this.
+
+        Parameters
+        ----------
+        label : str, optional
+            The entry's name in messages (default ``name``).
+
+        Raises
+        ------
+        ValueError
+            Naming the entry and what failed.
+
+        Examples
+        --------
+        >>> import ftdsc_blocks as fb
+        >>> fb.CONTROLLERS["dsc"].check()
+        >>> import dataclasses
+        >>> dataclasses.replace(fb.CONTROLLERS["fts"], takes_tau=True).check("my_fts")
+        Traceback (most recent call last):
+        ValueError: controller 'my_fts' cannot be registered: it says takes_tau=True, but ...
+        """
+        label = self.name if label is None else label
+        fail = f"controller {label!r} cannot be registered: "
+        orders = self.default_orders
+        if orders is not None and not len(orders):
+            raise ValueError(fail + f"default_orders is empty ({orders!r})")
+        n = 2 if orders is None or 2 in orders else min(orders)
+        model = StrictFeedbackModel(order=n)
+        try:
+            order = self.reference_order(n)
+        except Exception as err:
+            raise ValueError(fail + f"reference_order({n}) raised {_said(err)}") from err
+        if order is not None and (
+            isinstance(order, bool) or not isinstance(order, int) or order < 0
+        ):
+            raise ValueError(
+                fail + f"reference_order({n}) must be None or an int >= 0, got {order!r}"
+            )
+        tries = {"": ("", {})}
+        if self.takes_filter:
+            tries["takes_filter"] = (", filter=...", {"filter": _first_order_filters})
+        if self.takes_tau:
+            tries["takes_tau"] = (", tau=0.01", {"tau": 0.01})
+        for flag, (given, kwargs) in tries.items():
+            built = f"factory(StrictFeedbackModel(order={n}){given})"
+            said = fail + (f"it says {flag}=True, but " if flag else "")
+            try:
+                ctrl = self.factory(model, **kwargs)
+            except Exception as err:
+                raise ValueError(said + f"{built} raised {_said(err)}") from err
+            _check_signals(ctrl, n, order, said + built + " ")
+
+    def _checked(self) -> bool:
+        return _CHECKED.get(id(self)) is self
 
     def reference(self, model: StrictFeedbackModel, value: float = 0.0):
         """A constant reference with the derivatives it reads (None for a regulator).
@@ -221,8 +313,70 @@ class _Derivatives:
         return f"<x1d and {self.count} derivatives>" if self.count else "<x1d only>"
 
 
-#: Every controller the library ships: name -> `ControllerSpec`.
-CONTROLLERS: dict[str, ControllerSpec] = {
+def _first_order_filters(i: int):
+    """A filter factory for `ControllerSpec.check`: first-order, τ = 0.01."""
+    return first_order_filter(i, 0.01)
+
+
+def _said(err: Exception) -> str:
+    return f"{type(err).__name__}: {err}"
+
+
+def _check_signals(ctrl, n: int, order: int | None, built: str) -> None:
+    """The registry's protocol for a built controller's signals."""
+    if not isinstance(ctrl, ct.InputOutputSystem):
+        raise ValueError(built + f"gave {type(ctrl).__name__}, not a python-control system")
+    wanted = [f"x{k}" for k in range(1, n + 1)]
+    wanted += [] if order is None else reference_signal_names(order)
+    if list(ctrl.input_labels) != wanted:
+        raise ValueError(built + f"has inputs {ctrl.input_labels}; the entry says {wanted}")
+    if not ctrl.output_labels or ctrl.output_labels[0] != "u":
+        raise ValueError(built + f"has outputs {ctrl.output_labels}; the first must be 'u'")
+
+
+#: Entries checked already (by id, held weakly): registering one again does not rebuild it.
+_CHECKED: weakref.WeakValueDictionary = weakref.WeakValueDictionary()
+
+
+class _Registry(dict):
+    """``name -> ControllerSpec``, each entry checked (`ControllerSpec.check`) as it is registered.
+
+    The library's own entries are held to the same protocol by the
+    conformance tests (``tests/test_registry.py``).
+    """
+
+    def __init__(self, entries: dict):
+        super().__init__(entries)
+        for spec in entries.values():
+            _CHECKED[id(spec)] = spec
+
+    def __setitem__(self, name, spec):
+        if not isinstance(name, str) or not name:
+            raise TypeError(f"a controller's name must be a non-empty str, got {name!r}")
+        if not isinstance(spec, ControllerSpec):
+            raise TypeError(
+                f"CONTROLLERS[{name!r}] must be a ControllerSpec, got {type(spec).__name__}"
+            )
+        if not spec._checked():
+            spec.check(name)
+            _CHECKED[id(spec)] = spec
+        super().__setitem__(name, spec)
+
+    def update(self, *args, **kwargs):
+        for name, spec in dict(*args, **kwargs).items():
+            self[name] = spec
+
+    def __ior__(self, other):
+        self.update(other)
+        return self
+
+    def setdefault(self, name, spec=None):
+        if name not in self:
+            self[name] = spec
+        return self[name]
+
+
+_SHIPPED = {
     "ftdsc": ControllerSpec(
         "ftdsc",
         ftdsc_controller,
@@ -231,6 +385,8 @@ CONTROLLERS: dict[str, ControllerSpec] = {
         range(min(_FTDSC_DEFAULTS), max(_FTDSC_DEFAULTS) + 1),
         "K_i = 0.5, gamma_i = 2, alpha = 0.9, tau_i = 0.01: checked by simulation on the "
         "chain of n <= 6 integrators",
+        takes_filter=True,
+        takes_tau=True,
     ),
     "dsc": ControllerSpec(
         "dsc",
@@ -240,6 +396,8 @@ CONTROLLERS: dict[str, ControllerSpec] = {
         range(min(_DSC_DEFAULTS), max(_DSC_DEFAULTS) + 1),
         "K_i = 2, tau_i = 0.01: the loop on a chain of n <= 12 integrators is linear with "
         "eigenvalues in the left half-plane",
+        takes_filter=True,
+        takes_tau=True,
     ),
     "fts": ControllerSpec(
         "fts",
@@ -267,6 +425,7 @@ CONTROLLERS: dict[str, ControllerSpec] = {
         range(min(_CFB_DEFAULTS), max(_CFB_DEFAULTS) + 1),
         "K_i = 2, omega_i = 50, zeta_i = 0.9: the loop on a chain of n <= 6 integrators is "
         "linear with eigenvalues in the left half-plane",
+        takes_filter=True,
     ),
     "ppc": ControllerSpec(
         "ppc",
@@ -287,5 +446,11 @@ CONTROLLERS: dict[str, ControllerSpec] = {
         range(min(_ADAPTIVE_DEFAULTS), max(_ADAPTIVE_DEFAULTS) + 1),
         "K_i = 2, tau_i = 0.01, centres on (-1, 0, 1)^i, width 1, Gamma_i = 1, sigma_i = 0.1: "
         "checked by simulation on the chain of n <= 3 integrators",
+        takes_filter=True,
+        takes_tau=True,
     ),
 }
+
+#: Every controller the library ships: name -> `ControllerSpec`. Registering
+#: another checks it first (`ControllerSpec.check`).
+CONTROLLERS: dict[str, ControllerSpec] = _Registry(_SHIPPED)

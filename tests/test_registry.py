@@ -211,3 +211,107 @@ def test_swapping_is_one_argument(ex41_model):
         loop = fb.closed_loop(p, ctrl, ref)
         resp = fb.simulate(loop, 2.0, fb.initial_state(loop, plant=[0.2, 0.2, 0.2]))
         assert np.abs(fb.signal(resp, "e")[resp.time > 1]).max() < 0.1
+
+
+def _filters(i):
+    return fb.first_order_filter(i, 0.02)
+
+
+def test_what_an_entry_says_it_takes_is_what_its_factory_takes(spec):
+    """``takes_filter`` and ``takes_tau`` hold for every entry: accepted if True, else refused."""
+    model = fb.StrictFeedbackModel(order=3)
+    if spec.takes_filter:
+        ctrl = spec(model, filter=_filters)
+        assert {b.name: b.params for b in ctrl.syslist if b.name.startswith("filter")} == {
+            "filter2": {"tau2": 0.02},
+            "filter3": {"tau3": 0.02},
+        }
+    else:
+        with pytest.raises(TypeError):
+            spec(model, filter=_filters)
+    if spec.takes_tau:
+        assert spec(model, tau=0.03).params["tau3"] == 0.03
+    else:
+        with pytest.raises(TypeError):
+            spec(model, tau=0.03)
+
+
+def test_a_user_entry_takes_neither_unless_it_says_so():
+    mine = fb.ControllerSpec("mine", fb.dsc_controller, "DSC again", lambda n: 1, None, "none")
+    assert (mine.takes_filter, mine.takes_tau) == (False, False)
+
+
+def test_registering_an_entry_builds_it_on_a_small_model():
+    import dataclasses
+
+    calls = []
+
+    def counted(model, **kwargs):
+        calls.append(kwargs)
+        return fb.dsc_controller(model, **kwargs)
+
+    dsc = fb.CONTROLLERS["dsc"]
+    mine = dataclasses.replace(dsc, name="mine", factory=counted)
+    fb.CONTROLLERS["mine"] = mine
+    assert fb.CONTROLLERS["mine"] is mine
+    assert [sorted(k) for k in calls] == [[], ["filter"], ["tau"]]  # each thing it says it takes
+    fb.CONTROLLERS["again"] = mine  # checked already: not built again
+    fb.CONTROLLERS.update(third=mine)
+    assert len(calls) == 3 and fb.CONTROLLERS["third"] is mine
+
+
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        (
+            {"factory": lambda model, **k: 1 / 0},
+            r"'bad' cannot be registered: factory\(StrictFeedbackModel\(order=2\)\) raised "
+            r"ZeroDivisionError",
+        ),
+        (
+            {"factory": fb.fts_controller, "takes_filter": True, "reference_order": lambda n: None},
+            r"'bad' cannot be registered: it says takes_filter=True, but "
+            r"factory\(StrictFeedbackModel\(order=2\), filter=\.\.\.\) raised TypeError",
+        ),
+        (
+            {"reference_order": lambda n: n},
+            r"'bad' cannot be registered: factory\(StrictFeedbackModel\(order=2\)\) has inputs "
+            r"\['x1', 'x2', 'x1d', 'x1d_dot'\]; the entry says \['x1', 'x2', 'x1d', 'x1d_dot', "
+            r"'x1d_ddot'\]",
+        ),
+        ({"reference_order": lambda n: "one"}, r"reference_order\(2\) must be None or an int"),
+        ({"default_orders": range(3, 3)}, r"default_orders is empty"),
+        (
+            {"factory": lambda model, **k: fb.saturation(1.0)},
+            r"has inputs \['v'\]",
+        ),
+    ],
+)
+def test_an_entry_that_does_not_build_is_refused_naming_it_and_what_failed(change, match):
+    import dataclasses
+
+    bad = dataclasses.replace(fb.CONTROLLERS["dsc"], **change)
+    with pytest.raises(ValueError, match=match):
+        fb.CONTROLLERS["bad"] = bad
+    assert "bad" not in fb.CONTROLLERS
+    with pytest.raises(ValueError, match=match):
+        fb.CONTROLLERS.update({"bad": bad})
+
+
+def test_the_registry_holds_controller_specs_only():
+    with pytest.raises(TypeError, match=r"CONTROLLERS\['mine'\] must be a ControllerSpec"):
+        fb.CONTROLLERS["mine"] = fb.dsc_controller
+    with pytest.raises(TypeError, match="non-empty str"):
+        fb.CONTROLLERS[""] = fb.CONTROLLERS["dsc"]
+
+
+def test_the_studies_read_what_an_entry_takes_not_its_signature(monkeypatch):
+    import dataclasses
+
+    dsc = fb.CONTROLLERS["dsc"]
+    monkeypatch.setitem(fb.CONTROLLERS, "plain", dataclasses.replace(dsc, takes_filter=False))
+    with pytest.raises(ValueError, match="'plain' has no filters to swap.*takes_filter=False"):
+        fb.filter_bench(fb.StrictFeedbackModel(order=2), {"own": None}, controller="plain")
+    monkeypatch.setitem(fb.CONTROLLERS, "no_tau", dataclasses.replace(dsc, takes_tau=False))
+    assert fb.paper.example_41("dsc", tau=0.005).loop.params["tau2"] == 0.005
+    assert fb.paper.example_41("no_tau", tau=0.005).loop.params["tau2"] == 0.01  # its default

@@ -127,8 +127,9 @@ def compare(
         or label -> mapping plant name -> factory, for filters tuned per
         plant. With a swapped filter the preset's keywords of the
         controller's own filters (``plants.FILTER_KEYWORDS``: ``tau``, ``omega``,
-        ``zeta``) are left out. A controller whose factory takes no
-        ``filter=`` (backstepping) runs once, with filter ``"own"``.
+        ``zeta``) are left out. A controller whose entry takes no
+        ``filter=`` (``ControllerSpec.takes_filter`` False: backstepping)
+        runs once, with filter ``"own"``.
         Default: ``{"own": None}``.
     gains : mapping, optional
         By controller name: a mapping plant name -> gains, over that plant's
@@ -235,7 +236,6 @@ def _compare_study(
     **simulate_kwargs,
 ):
     """`compare`, its table in a `~ftdsc_blocks.Study`."""
-    from ..filterbench import _takes_filter
     from ..studies import _sweep_study
 
     controllers, default = _check_controllers(controllers)
@@ -249,7 +249,7 @@ def _compare_study(
             spec = CONTROLLERS[controller]
             if default and spec.reference_order(bench.order) is None:
                 continue  # a regulator: nothing to track
-            labels = list(filters) if _takes_filter(spec.factory) else ["own"]
+            labels = list(filters) if spec.takes_filter else ["own"]
             runs += [{"plant": name, "controller": controller, "filter": k} for k in labels]
     specs = {name: CONTROLLERS[name] for name in controllers}
     factory = _Factory(benches, specs, gains, filters, limits, horizon)
