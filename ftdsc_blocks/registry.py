@@ -165,21 +165,8 @@ class ControllerSpec:
         """
         label = self.name if label is None else label
         fail = f"controller {label!r} cannot be registered: "
-        orders = self.default_orders
-        if orders is not None and not len(orders):
-            raise ValueError(fail + f"default_orders is empty ({orders!r})")
-        n = 2 if orders is None or 2 in orders else min(orders)
+        n, order = self._small_order(fail)
         model = StrictFeedbackModel(order=n)
-        try:
-            order = self.reference_order(n)
-        except Exception as err:
-            raise ValueError(fail + f"reference_order({n}) raised {_said(err)}") from err
-        if order is not None and (
-            isinstance(order, bool) or not isinstance(order, int) or order < 0
-        ):
-            raise ValueError(
-                fail + f"reference_order({n}) must be None or an int >= 0, got {order!r}"
-            )
         tries = {"": ("", {})}
         if self.takes_filter:
             tries["takes_filter"] = (", filter=...", {"filter": _first_order_filters})
@@ -193,6 +180,24 @@ class ControllerSpec:
             except Exception as err:
                 raise ValueError(said + f"{built} raised {_said(err)}") from err
             _check_signals(ctrl, n, order, said + built + " ")
+
+    def _small_order(self, fail: str) -> tuple[int, int | None]:
+        """The order `check` builds at, and the reference order the entry states there."""
+        orders = self.default_orders
+        if orders is not None and not len(orders):
+            raise ValueError(fail + f"default_orders is empty ({orders!r})")
+        n = 2 if orders is None or 2 in orders else min(orders)
+        try:
+            order = self.reference_order(n)
+        except Exception as err:
+            raise ValueError(fail + f"reference_order({n}) raised {_said(err)}") from err
+        if order is not None and (
+            isinstance(order, bool) or not isinstance(order, int) or order < 0
+        ):
+            raise ValueError(
+                fail + f"reference_order({n}) must be None or an int >= 0, got {order!r}"
+            )
+        return n, order
 
     def _checked(self) -> bool:
         return _CHECKED.get(id(self)) is self
