@@ -230,8 +230,8 @@ class ModelTerm:
     >>> import numpy as np, sympy as sp, ftdsc_blocks as fb
     >>> x1 = sp.Symbol("x1")
     >>> t = fb.StrictFeedbackModel(nominal=[x1**2 * sp.sin(x1)]).term("nominal", 0)
-    >>> t.expr, round(float(t(np.array([2.0]))), 6) == round(4 * float(np.sin(2.0)), 6)
-    (x1**2*sin(x1), True)
+    >>> t.expr, round(float(t(np.array([2.0]))), 4)       # 4 sin 2
+    (x1**2*sin(x1), 3.6372)
     """
 
     __slots__ = ("i", "expr", "_fun")
