@@ -213,8 +213,8 @@ class ModelTerm:
     A term given as a sympy expression keeps it as ``expr``, and its callable
     ``fun`` is derived from it (``sympy.lambdify``, on first use); a term
     given as a Python callable has ``expr = None`` and ``fun`` is the callable
-    (a `~ftdsc_blocks._expr.TracedTerm` where its arithmetic could be
-    traced). Calling the term calls ``fun``.
+    (wrapped with the tree of what it computes where its arithmetic could be
+    traced, so the blocks inline it). Calling the term calls ``fun``.
 
     Parameters
     ----------
