@@ -37,7 +37,13 @@ from .cfb import cfb_controller
 from .dsc import dsc_controller, dsc_law
 from .engine import DiagramError
 from .explore import Explorer, explore
-from .explosion import FAMILIES, explosion_of_terms, plot_explosion, surface_law_size
+from .explosion import (
+    FAMILIES,
+    block_ops,
+    explosion_of_terms,
+    plot_explosion,
+    surface_law_size,
+)
 from .export import ExportError, export_c
 from .filterbench import FilterBench, filter_bench
 from .filters import (
@@ -53,7 +59,7 @@ from .fts import EQ50_BETA, fts_controller, fts_exponents
 from .linearization import LinearizationError, linearize, operating_point
 from .loop import Loop, LoopRoles, closed_loop, initial_state
 from .metrics import settling_time, signal, tracking_metrics
-from .model import StrictFeedbackModel, StrictFeedbackPlant, plant
+from .model import ModelTerm, StrictFeedbackModel, StrictFeedbackPlant, plant
 from .options import DEFAULTS, reset_defaults
 from .oscillation import Oscillation, oscillation_metrics, steady_oscillation
 from .plants import (
@@ -100,6 +106,7 @@ __all__ = [  # sorted; tests/test_docs.py checks it and that every name has its 
     "BacksteppingLaw",
     "BatchResult",
     "Benchmark",
+    "block_ops",
     "c_cache_dir",
     "center_grid",
     "cfb_controller",
@@ -158,6 +165,7 @@ __all__ = [  # sorted; tests/test_docs.py checks it and that every name has its 
     "max_sampling_period",
     "measured_surface_settling",
     "measurement_noise",
+    "ModelTerm",
     "monte_carlo",
     "moore_greitzer",
     "operating_point",
