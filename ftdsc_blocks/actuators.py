@@ -395,7 +395,14 @@ class InputDelay(ActuatorBlock):
 
     @property
     def delay(self) -> float:
-        """The delay d in seconds (from its description)."""
+        """The delay d in seconds (from its description).
+
+        Examples
+        --------
+        >>> import ftdsc_blocks as fb
+        >>> fb.input_delay(0.02).delay
+        0.02
+        """
         return self.spec.delay
 
 

@@ -33,7 +33,7 @@ FAMILIES = {
 def block_ops(block, output: int | str = 0) -> int:
     """Operations one output of a library block computes, counted on its own description.
 
-    The count walks the expression trees its `~ftdsc_blocks.blocks.Spec`
+    The count walks the expression trees its ``Spec``
     describes (``spec.local()``), with every named value inlined where it
     is read, as one formula: each arithmetic operation, power, function
     call, ``sig`` and call of a Python callable counts 1, variables and
@@ -50,6 +50,7 @@ def block_ops(block, output: int | str = 0) -> int:
     Returns
     -------
     int
+        The number of operations of that output's formula.
 
     Examples
     --------
@@ -324,7 +325,7 @@ def c_cost(controller, n: int, compiler: str = "cc", calls: int = 100_000) -> di
 def plot_explosion(rows: list[dict], ax=None):
     """Operation counts against n (log scale): backstepping's u against one DSC and FTDSC step.
 
-    Backstepping's u is counted by sympy (`count_ops`), a DSC or FTDSC step
+    Backstepping's u is counted by sympy (``count_ops``), a DSC or FTDSC step
     on its law block's trees (`block_ops`).
 
     With the machine-code columns (``explosion_of_terms(machine_code=True)``)

@@ -147,6 +147,8 @@ class StrictFeedbackModel:
         Returns
         -------
         ModelTerm or None
+            The term's record (its sympy expression and/or callable), or None
+            where the term is zero (a gain of 1).
 
         Examples
         --------
@@ -165,27 +167,69 @@ class StrictFeedbackModel:
 
     @property
     def nominal(self) -> tuple[Term | None, ...]:
-        """The known parts ``f_i^0`` as callables of ``(x1..xi)`` (None for zero)."""
+        """The known parts ``f_i^0`` as callables of ``(x1..xi)`` (None for zero).
+
+        Examples
+        --------
+        >>> import numpy as np, sympy as sp, ftdsc_blocks as fb
+        >>> x1 = sp.Symbol("x1")
+        >>> m = fb.StrictFeedbackModel(nominal=[x1**2, None])
+        >>> float(m.nominal[0](np.array([3.0]))), m.nominal[1]
+        (9.0, None)
+        """
         return self._callables("nominal")
 
     @property
     def uncertainty(self) -> tuple[Term | None, ...]:
-        """The unknown parts ``Δf_i`` as callables (None for zero)."""
+        """The unknown parts ``Δf_i`` as callables (None for zero).
+
+        Examples
+        --------
+        >>> import numpy as np, ftdsc_blocks as fb
+        >>> m = fb.paper.example_41_model()
+        >>> [f is None for f in m.uncertainty]
+        [False, False, True]
+        """
         return self._callables("uncertainty")
 
     @property
     def bounds(self) -> tuple[Term | None, ...]:
-        """The bounds ``ρ_i`` as callables (None for zero)."""
+        """The bounds ``ρ_i`` as callables (None for zero).
+
+        Examples
+        --------
+        >>> import numpy as np, sympy as sp, ftdsc_blocks as fb
+        >>> x1 = sp.Symbol("x1")
+        >>> m = fb.StrictFeedbackModel(uncertainty=[0.5 * sp.sin(x1), None],
+        ...                            bounds=[sp.Float(0.5), None])
+        >>> float(m.bounds[0](np.array([2.0]))), m.bounds[1]
+        (0.5, None)
+        """
         return self._callables("bounds")
 
     @property
     def gains(self) -> tuple[Term | None, ...]:
-        """The known control gains ``g_i`` as callables (None for 1)."""
+        """The known control gains ``g_i`` as callables (None for 1).
+
+        Examples
+        --------
+        >>> import ftdsc_blocks as fb
+        >>> fb.StrictFeedbackModel(order=2).gains
+        (None, None)
+        """
         return self._callables("gains")
 
     @property
     def symbolic(self) -> dict[str, tuple]:
-        """Kind -> the terms' sympy expressions (None for zero or for a callable)."""
+        """Kind -> the terms' sympy expressions (None for zero or for a callable).
+
+        Examples
+        --------
+        >>> import sympy as sp, ftdsc_blocks as fb
+        >>> x1 = sp.Symbol("x1")
+        >>> fb.StrictFeedbackModel(nominal=[x1**2, None]).symbolic["nominal"]
+        (x1**2, None)
+        """
         return {
             kind: tuple(None if t is None else t.expr for t in terms)
             for kind, terms in self._terms.items()
@@ -244,14 +288,31 @@ class ModelTerm:
 
     @property
     def fun(self) -> Term:
-        """The callable of the array ``(x1..xi)`` (from ``expr`` when there is one)."""
+        """The callable of the array ``(x1..xi)`` (from ``expr`` when there is one).
+
+        Examples
+        --------
+        >>> import numpy as np, sympy as sp, ftdsc_blocks as fb
+        >>> x1 = sp.Symbol("x1")
+        >>> term = fb.StrictFeedbackModel(nominal=[x1**2, None]).term("nominal", 0)
+        >>> float(term.fun(np.array([3.0])))
+        9.0
+        """
         if self._fun is None:
             self._fun = _SympyTerm(self.expr, self.i)
         return self._fun
 
     @property
     def inline(self):
-        """What a block inlines: the expression if there is one, else the callable."""
+        """What a block inlines: the expression if there is one, else the callable.
+
+        Examples
+        --------
+        >>> import sympy as sp, ftdsc_blocks as fb
+        >>> x1 = sp.Symbol("x1")
+        >>> fb.StrictFeedbackModel(nominal=[x1**2, None]).term("nominal", 0).inline
+        x1**2
+        """
         return self.fun if self.expr is None else self.expr
 
     def __call__(self, x):
