@@ -4,14 +4,16 @@
 
 Example 4.2 (FTS and FTDSC) from every x(0) of a grid on [-5, 5]^2, 15 s,
 and Example 4.1 (FTDSC, tau = 0.01) from a grid of x(0) on [-1, 1]^3, 5 s,
-each under `simulate`'s defaults (which include the blocks' solver hints:
-fixed-step RK4 at 2.5e-4 s for FTS) and under other settings. Per setting:
+each under `simulate`'s defaults (DOP853 at 1e-9 on the C backend where a
+compiler is present; the blocks' solver hints: fixed-step RK4 at 2.5e-4 s
+for FTS), under the Python path's defaults (``engine="python"``: LSODA,
+FTDSC's hinted 1e-7) and under other settings. Per setting:
 runs, runs stopped (by the evaluation budget, max_nfev) with the time they
 reached, the worst and median right-hand-side evaluations and CPU time of
 the runs that finished, and the worst error against a tight reference run
 of the same initial state, relative to each state's range (FTS: RK4 at
-1e-4 s, since every adaptive method crawls there; FTDSC: LSODA at
-rtol = atol = 1e-10).
+1e-4 s, since every adaptive method crawls there; FTDSC: DOP853 at
+rtol = atol = 1e-12 in C).
 """
 
 import argparse
@@ -25,13 +27,14 @@ from ftdsc_blocks import paper
 
 SETTINGS_42 = {
     "defaults": {},
+    "defaults, Python path": {"engine": "python"},
     "LSODA, rtol = atol = 1e-6 (no hints)": {"method": "LSODA", "rtol": 1e-6, "atol": 1e-6},
     "LSODA, rtol = atol = 1e-8": {"method": "LSODA", "rtol": 1e-8, "atol": 1e-8},
     "RK45, atol 1e-4": {"method": "RK45", "atol": 1e-4},
 }
 REFERENCE = {
     "fts": {"method": "RK4", "max_step": 1e-4, "max_nfev": 10**8},
-    "ftdsc": {"method": "LSODA", "rtol": 1e-10, "atol": 1e-10, "max_nfev": 10**7},
+    "ftdsc": {"method": "DOP853", "rtol": 1e-12, "atol": 1e-12, "max_nfev": 10**8, "engine": "c"},
 }
 
 
@@ -94,9 +97,10 @@ def main(argv=None):
         ex.x0 = fb.initial_state(ex.loop, plant=list(x0))
         return ex
 
-    reference41 = {"method": "LSODA", "rtol": 1e-10, "atol": 1e-10, "max_nfev": 10**7}
+    reference41 = REFERENCE["ftdsc"]
     settings41 = {
         "defaults": {},
+        "defaults, Python path": {"engine": "python"},
         "LSODA, rtol = atol = 1e-6 (no hints)": SETTINGS_42["LSODA, rtol = atol = 1e-6 (no hints)"],
     }
     for row in run_grid(ex41, grid41, settings41, reference41):
