@@ -14,7 +14,7 @@ from . import _expr as ex
 from . import _pc
 from ._checks import _real
 from .engine import check
-from .roles import Loop, LoopRoles, _plant_names, _plant_state_indices
+from .roles import Loop, LoopRoles, _plant_names, _plant_state_indices, _start_actuators
 
 _STATE = re.compile(r"x(\d+)$")
 
@@ -465,7 +465,12 @@ def initial_state(
     states : mapping, optional
         Overrides by state label (``"ftdsc_filter2_x2d"``) or by its last
         part (``"x2d"``), for filters and any other block. An overridden
-        filter is not moved to its input.
+        filter is not moved to its input. In a loop from `closed_loop`, an
+        actuator that is not one of the library's blocks (a python-control
+        ``ss``/``tf`` or ``nlsys``) starts at rest for the input it gets at
+        ``t0`` (its equilibrium, state by state in chain order), unless
+        ``states`` gives any of its states; the library's actuators start at
+        their own initial states. Every other state starts at 0.
     params : mapping, optional
         Parameter values to evaluate the filter inputs with (as for
         `simulate`), checked like them.
@@ -526,6 +531,7 @@ def initial_state(
         x = np.array(run.initial(t0, x, free), dtype=float)
     except Exception as err:
         raise ValueError(f"the loop's blocks failed at the initial state: {err}") from err
+    x = _start_actuators(loop, run, x, t0, fixed)
     if not np.all(np.isfinite(x)):
         bad = [lbl for lbl, v in zip(labels, x) if not np.isfinite(v)]
         raise ValueError(f"initial state is not finite in {bad}: {dict(zip(labels, x.tolist()))}")

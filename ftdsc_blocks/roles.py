@@ -141,3 +141,65 @@ def _plant_state_indices(plant, offset: int, library: dict) -> list[int]:
     if _state_signals(labels) == list(range(1, len(labels) + 1)):
         return [offset + labels.index(f"x{k}") for k in range(1, len(labels) + 1)]
     return list(range(offset, offset + plant.nstates))
+
+
+def _start_actuators(loop, run, x, t0: float, fixed: set):
+    """``x`` with each foreign actuator at rest for its initial input (`initial_state`).
+
+    An actuator that is not one of the library's blocks and has states
+    starts at its equilibrium for the input it receives at ``t0`` (the
+    controller's ``u``, or the output of the actuator before it, evaluated
+    at ``x``), in chain order: x* with f(t0, x*, u0) = 0, by the matrices of a
+    state-space block, by a root search for any other block. One whose
+    states ``states=`` gives (any of them) starts where the user says.
+    """
+    import numpy as np
+
+    from .blocks import LibraryBlock
+
+    roles = getattr(loop, "roles", None)
+    if not isinstance(roles, LoopRoles) or not roles.actuators:
+        return x
+    x = np.array(x, dtype=float)
+    offsets, k = {}, 0
+    for sub in loop.syslist:
+        offsets[sub.name] = k
+        k += sub.nstates
+    blocks = {sub.name: sub for sub in loop.syslist}
+    names = run.template.signal_names
+    source = f"{roles.controller}.u"
+    for name in roles.actuators:
+        block = blocks[name]
+        span = range(offsets[name], offsets[name] + block.nstates)
+        free = block.nstates and not isinstance(block, LibraryBlock) and not fixed & set(span)
+        if free:
+            u0 = float(np.asarray(run.signals(np.array([t0]), x[:, None]))[names[source], 0])
+            x[list(span)] = _at_rest(block, t0, u0)
+        source = f"{name}.{block.output_labels[0]}"
+    return x
+
+
+def _at_rest(block, t0: float, u0: float):
+    """The state of one actuator at rest for the constant input ``u0``."""
+    import numpy as np
+    from scipy.optimize import root
+
+    fix = "give its initial state with initial_state(..., states={...})"
+    if _pc.is_statespace(block):
+        A, B, _, _ = _pc.matrices(block)
+        try:
+            rest = np.linalg.solve(A, -B[:, 0] * u0)
+        except np.linalg.LinAlgError:
+            raise ValueError(
+                f"actuator {block.name!r} has no equilibrium for its initial input u = {u0:g} "
+                f"(its A matrix is singular): {fix}"
+            ) from None
+        return rest
+    for guess in (0.0, u0, 1.0):  # the origin, then the input (a lag's rest), then ones
+        found = root(lambda z: _pc.rhs(block, t0, z, np.array([u0])), np.full(block.nstates, guess))
+        if found.success and np.all(np.isfinite(found.x)):
+            return found.x
+    raise ValueError(
+        f"actuator {block.name!r}: no equilibrium found for its initial input u = {u0:g} "
+        f"({found.message}): {fix}"
+    )

@@ -239,3 +239,31 @@ def test_a_plant_with_its_own_signal_names_is_wired_by_signals():
         fb.closed_loop(cart(), ctrl, fb.sine_reference(), signals={"x1": "pos", "u": "thrust"})
     with pytest.raises(ValueError, match="signals keys are the library's names"):
         fb.closed_loop(cart(), ctrl, fb.sine_reference(), signals={"y": "pos"})
+
+
+def test_foreign_actuators_start_at_rest_for_their_initial_input():
+    """A python-control actuator starts at its equilibrium for the input it gets at t0
+    (chain order, through a library saturation), so nothing moves at t0 but the plant's
+    own response; one whose state the user gives starts there; one with no equilibrium
+    is refused, naming it and states=."""
+    model = fb.StrictFeedbackModel(order=2)
+    lag = ct.ss([[-10.0]], [[10.0]], [[1.0]], [[0.0]], inputs=["v"], outputs=["y"], name="lag")
+    cubic = ct.nlsys(lambda t, x, u, p: [5.0 * (u[0] - x[0] ** 3)], lambda t, x, u, p: x,
+                     states=1, inputs=["v"], outputs=["y"], name="cubic")  # fmt: skip
+    loop = fb.closed_loop(fb.plant(model), fb.dsc_controller(model), fb.sine_reference(),
+                          actuator=[lag, fb.saturation(5.0), cubic])  # fmt: skip
+    x0 = fb.initial_state(loop, plant=[1.0, 0.0])
+    # python-control's own derivatives of the actuators' states at x0: zero
+    k = loop.state_labels.index("lag_x[0]")
+    dx = loop.dynamics(0.0, x0, [])
+    np.testing.assert_allclose(dx[k:], 0.0, atol=1e-9)
+    u0 = loop.output(0.0, x0, [])[loop.output_labels.index("u")]
+    assert x0[k] == pytest.approx(u0) and x0[k + 1] == pytest.approx(5.0 ** (1 / 3))
+    given = fb.initial_state(loop, plant=[1.0, 0.0], states={"lag_x[0]": 0.5})
+    assert given[k] == 0.5 and given[k + 1] == pytest.approx(0.5 ** (1 / 3))  # 0.5 saturates not
+    integrator = ct.ss([[0.0]], [[1.0]], [[1.0]], [[0.0]], inputs=["v"], outputs=["y"], name="int")
+    held = fb.closed_loop(fb.plant(model), fb.dsc_controller(model), fb.sine_reference(),
+                          actuator=[integrator])  # fmt: skip
+    with pytest.raises(ValueError, match=r"actuator 'int' has no equilibrium .*states="):
+        fb.initial_state(held, plant=[1.0, 0.0])
+    assert fb.initial_state(held, plant=[1.0, 0.0], states={"int_x[0]": 0.0})[-1] == 0.0
