@@ -7,7 +7,7 @@ High-Order Uncertain Nonlinear Systems", Asian Journal of Control 17(1), 2015.
 from . import analysis, paper, plants, studies, teaching
 from ._cbackend import c_cache_dir, clear_c_cache
 from ._runs import StudyExit, StudyInterrupted
-from ._solve import TimedOut
+from ._solve import FallbackWarning, TimedOut
 from .actuators import (
     ActuatorBlock,
     InputDelay,
@@ -134,6 +134,7 @@ __all__ = [  # sorted; tests/test_docs.py checks it and that every name has its 
     "explosion_of_terms",
     "export_c",
     "ExportError",
+    "FallbackWarning",
     "FAMILIES",
     "filter_bench",
     "filter_condition",

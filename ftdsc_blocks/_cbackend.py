@@ -384,6 +384,7 @@ def integrate(model: CModel, P, t_eval, x0, *, labels, fun=None, cpu=None, **opt
     if error is not None:
         # the method could not get through (its budget spent, its steps collapsed): another may
         error.gave_up, error.stiff = r.status in (BUDGET, FAILED), bool(r.stiff)
+        error.collapsed = r.status == FAILED
         if model.moving is not None and not isinstance(error, TimedOut):
             error.args = (f"{error}{sampled_note(P, model)}",)
         raise error

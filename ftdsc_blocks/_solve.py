@@ -86,6 +86,25 @@ class SimulationError(RuntimeError):
         return (type(self), (str(self), self.t, self.nfev))
 
 
+class FallbackWarning(UserWarning):
+    """A default run that DOP853 in C could not finish was made again with LSODA.
+
+    Issued by `simulate` when no method was asked for, the run went to the C
+    backend (DOP853 at 1e-9) and stopped there with its evaluation budget
+    spent or its steps collapsed (a stiff loop, or one crawling at a
+    non-Lipschitz point); the run is then made on the Python path with its
+    defaults (LSODA). ``resp.options["fallback"]`` records where and why,
+    and ``resp.nfev`` counts both attempts. Ask for a method (``method=``)
+    to have no fallback, or filter the warning with `warnings`.
+
+    Examples
+    --------
+    >>> import warnings, ftdsc_blocks as fb
+    >>> issubclass(fb.FallbackWarning, UserWarning)
+    True
+    """
+
+
 class TimedOut(SimulationError):
     """A run stopped at its wall-time limit (``timeout=`` of `simulate` and the studies).
 

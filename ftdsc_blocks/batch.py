@@ -160,7 +160,10 @@ def simulate_batch(
     method : str, optional
         As for `simulate`; under ``engine="c"`` ``"RK45"``, ``"DOP853"`` or
         ``"RK4"``, and by default DOP853 at rtol = atol = 1e-9 (the C
-        backend's defaults, as `simulate` takes them).
+        backend's defaults, as `simulate` takes them). There is no
+        fallback: a run DOP853 cannot finish (a stiff loop) is that run's
+        error, where `simulate` with ``engine="auto"`` would make it again
+        with LSODA.
     rtol, atol, max_step : float, optional
         As for `simulate`, the same for every run.
     t_eval : array_like, optional

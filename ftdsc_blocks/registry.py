@@ -103,11 +103,12 @@ class ControllerSpec:
         block`` for its filters 2..n, as `dsc_controller`): the studies that
         swap filters (`filter_bench`, `~ftdsc_blocks.plants.compare`) swap
         them only where this is True. Default False (the controller keeps
-        its own, or has none).
+        its own, or has none); registering an entry whose factory names
+        ``filter`` with this False is refused.
     takes_tau : bool, optional
         Whether the factory takes ``tau=``, the time constants of its
         first-order filters (`~ftdsc_blocks.paper.example_41` sets it).
-        Default False.
+        Default False; refused with a factory that names ``tau``.
 
     Examples
     --------
@@ -165,6 +166,7 @@ class ControllerSpec:
         """
         label = self.name if label is None else label
         fail = f"controller {label!r} cannot be registered: "
+        self._check_flags(fail)
         n, order = self._small_order(fail)
         model = StrictFeedbackModel(order=n)
         tries = {"": ("", {})}
@@ -180,6 +182,22 @@ class ControllerSpec:
             except Exception as err:
                 raise ValueError(said + f"{built} raised {_said(err)}") from err
             _check_signals(ctrl, n, order, said + built + " ")
+
+    def _check_flags(self, fail: str) -> None:
+        """Refuse a flag left False for a keyword the factory names (the studies would skip it)."""
+        import inspect
+
+        try:
+            named = inspect.signature(self.factory).parameters
+        except (TypeError, ValueError):  # no signature to read: the flags are the word
+            return
+        for flag, keyword in (("takes_filter", "filter"), ("takes_tau", "tau")):
+            if keyword in named and not getattr(self, flag):
+                raise ValueError(
+                    fail + f"its factory takes {keyword}= but {flag} is False; say "
+                    f"{flag}=True (the studies then set {keyword}), or give a factory "
+                    f"without {keyword}="
+                )
 
     def _small_order(self, fail: str) -> tuple[int, int | None]:
         """The order `check` builds at, and the reference order the entry states there."""

@@ -11,30 +11,23 @@ times), then `_response` (labelled `control.TimeResponseData`).
 from __future__ import annotations
 
 import copy
-import math
 import time
 from collections.abc import Mapping
 
 import control as ct
 import numpy as np
 
-from . import _cbackend, _pc
+from . import _pc
 from ._checks import _as_real, _positive
 from ._inputs import _Inputs
+from ._paths import _budget, _compiled_c, _reals, _run, _takes_c
 from ._solve import (
-    METHODS,
     SimulationError,
-    _is_fixed,
-    cpu_budget,
-    integrate,
-    integrate_sampled,
-    rk4_evaluations,
     time_limit,
 )
 from .engine import AlgebraicLoop, DiagramError, NotCompilable, bind
 from .loop import _run_params, _vector
 from .options import (
-    _C_DEFAULTS,
     _SOURCED,
     _library_method,
     _options,
@@ -224,8 +217,9 @@ def simulate(
         every input; or a mapping ``{input name: array, number or
         callable}``.
     method : str or OdeSolver subclass, optional
-        Default: ``"DOP853"`` where the run takes the C backend (see
-        ``engine``), else ``"LSODA"``. ``"LSODA"``, ``"RK45"``, ``"RK23"``, ``"DOP853"``,
+        Default: the method a block hints at (the FTS law: ``"RK4"``), else
+        ``"DOP853"`` where the run takes the C backend (see ``engine``),
+        else ``"LSODA"``. ``"LSODA"``, ``"RK45"``, ``"RK23"``, ``"DOP853"``,
         ``"BDF"``, ``"Radau"`` (scipy's solvers, stepped exactly as
         `scipy.integrate.solve_ivp` steps them), ``"RK4"``, the classical
         fixed-step Runge-Kutta method (``ftdsc_blocks._rk4.RK4``: steps on
@@ -234,9 +228,10 @@ def simulate(
         adaptive cost runs away near a non-Lipschitz point; or any
         `scipy.integrate.OdeSolver` subclass, as `scipy.integrate.solve_ivp` takes it.
     rtol, atol : float, optional
-        Tolerances (default 1e-9 both for the C backend's DOP853, which
-        reaches 1e-6 of each signal's range on the paper's examples; 1e-6
-        both, or the blocks' hints, for LSODA on the Python path). The laws are not Lipschitz at
+        Tolerances. Default: 1e-9 both where no method is asked for and the
+        run takes the C backend (DOP853, within 1e-6 of each signal's range
+        on the paper's examples); otherwise the blocks' hints (FTDSC: 1e-7),
+        else 1e-6 both, whatever the method named. The laws are not Lipschitz at
         s_i = 0 and the filters make the loop mildly stiff (1/τ = 100 to
         200 in the paper): LSODA switches to a stiff method where needed,
         and an absolute tolerance far below the size of the boundary-layer
@@ -290,8 +285,10 @@ def simulate(
         rtol = atol = 1e-9 in C (the blocks' tolerance hints, tuned for
         LSODA, set aside); if DOP853 cannot get through (its evaluation
         budget spent, a stiff loop) the run is made again on the Python
-        path with its defaults (LSODA), and ``resp.options["sources"]``
-        says so. A machine without a compiler runs exactly as
+        path with its defaults (LSODA), with a `FallbackWarning`,
+        ``resp.options["fallback"]`` saying where and why and ``resp.nfev``
+        counting both attempts (one CPU budget for both; an evaluation
+        budget the call or `DEFAULTS` sets is shared too). A machine without a compiler runs exactly as
         ``"python"``. ``resp.engine`` says which ran (``"c"``,
         ``"compiled"`` or ``"python-control"``). ``"c"`` prints the whole
         loop as C (right-hand side, per-step checks, integrator), compiles it with the system's
@@ -366,35 +363,30 @@ def simulate(
         "max_state": max_state,
     }
     hints = _solver_hints(loop)
-    on_c = _library_method(given, hints) and _takes_c(loop, engine, solver_options)
-    opts = _options(loop.nstates, given, hints, solver_options, c=on_c)
+    opts = _options(loop.nstates, given, hints, solver_options)  # every value checked first
     times = _report_times(T, t_eval, opts["n_points"])
     x0 = _initial(loop, x0)
     params = _run_params(loop, params)
     driven = None if inputs is None else _Inputs(loop, inputs, times)
-    compiled_c = _compiled_c(loop, engine, opts["method"], opts["solver_options"])
-    evaluation = _evaluation(loop, params, _PYTHON_ENGINE.get(engine, engine), driven)
-    if engine == "auto" and (evaluation.run is None or not _reals(evaluation.run.P)):
-        compiled_c = None  # parameters the C cannot take: the Python path
-        if on_c:
-            on_c, opts = False, _options(loop.nstates, given, hints, solver_options)
-    _budget(opts, evaluation, times, max_nfev)
     if timeout is not None:
         timeout = _positive("timeout", timeout)
+    evaluation = _evaluation(loop, params, _PYTHON_ENGINE.get(engine, engine), driven)
+    # parameters the C cannot take: engine="auto" takes the Python path
+    python_only = engine == "auto" and (evaluation.run is None or not _reals(evaluation.run.P))
+    on_c = not python_only and _library_method(given, hints)
+    on_c = on_c and _takes_c(loop, engine, solver_options)
+    if on_c:
+        opts = _options(loop.nstates, given, hints, solver_options, c=True)
+    compiled_c = _compiled_c(loop, engine, opts["method"], opts["solver_options"])
+    if python_only:
+        compiled_c = None
+    _budget(opts, evaluation, times, max_nfev)
     start, cpu = time.perf_counter(), time.process_time()
     _check_start(evaluation, times[0], x0, loop.state_labels)
+    fallback = on_c and engine == "auto"
     with time_limit(timeout):
-        try:
-            Y, nfev = _integrate(evaluation, compiled_c, times, x0, opts, loop.state_labels)
-        except SimulationError as err:
-            if not (on_c and engine == "auto" and getattr(err, "gave_up", False)):
-                raise
-            # DOP853 could not get through (stiff, or crawling): the Python path's defaults
-            opts = _options(loop.nstates, given, hints, solver_options)
-            _budget(opts, evaluation, times, max_nfev)
-            opts["sources"] = dict(opts["sources"], method=_fallen_back(err))
-            compiled_c = None
-            Y, nfev = _integrate(evaluation, None, times, x0, opts, loop.state_labels)
+        Y, nfev, opts, compiled_c = _run(evaluation, compiled_c, times, x0, opts, loop, fallback,
+                                         (given, hints, solver_options, max_nfev))  # fmt: skip
     solve_time, solve_cpu = time.perf_counter() - start, time.process_time() - cpu
     y, z = _outputs(evaluation, times, Y, nfev, loop.noutputs)
     wall = time.perf_counter() - start
@@ -413,7 +405,8 @@ def simulate(
         "options": {
             k: opts[k] for k in ("method", "rtol", "atol", "max_step", "max_nfev", "max_cpu")
         }
-        | {"sources": {k: opts["sources"][k] for k in _SOURCED}},
+        | {"sources": {k: opts["sources"][k] for k in _SOURCED}}
+        | ({"fallback": opts["fallback"]} if "fallback" in opts else {}),
     }
     u = None if driven is None else driven.report()
     return _response(loop, times, y, Y, params, extra, z, evaluation.signal_index, u)
@@ -438,98 +431,9 @@ def _check_call(loop, T, t_eval, x0, inputs) -> None:
         raise TypeError("simulate needs x0, the full initial state (see initial_state)")
 
 
-def _budget(opts: dict, evaluation, times, max_nfev) -> None:
-    """Raise a sampled loop's evaluation budget to its restarts; refuse an RK4 run over it."""
-    if evaluation.period is not None and max_nfev is None:  # a restart per instant costs some
-        instants = math.ceil((times[-1] - times[0]) / evaluation.period)
-        if 20 * instants > opts["max_nfev"]:
-            opts["max_nfev"] = 20 * instants
-            opts["sources"] = dict(opts["sources"], max_nfev="20 per sampling instant")
-    m = opts["method"]
-    if _is_fixed(METHODS.get(m, m) if isinstance(m, str) else m):
-        h = opts["solver_options"].get("step", opts["max_step"])
-        need = rk4_evaluations(times, h, evaluation.period)
-        if need > opts["max_nfev"]:
-            raise ValueError(
-                f"method 'RK4' with step {h:g} s needs up to {need} evaluations over "
-                f"{times[-1] - times[0]:g} s, more than max_nfev = {opts['max_nfev']}; "
-                "raise max_nfev or the step"
-            )
-
-
-def _integrate(evaluation, compiled_c, times, x0, opts: dict, labels) -> tuple:
-    """``(Y, nfev)``: the run integrated in C (``compiled_c``) or in Python."""
-    solver = {
-        "method": opts["method"],
-        "rtol": opts["rtol"],
-        "atol": opts["atol"],
-        "max_step": opts["max_step"],
-        "max_nfev": opts["max_nfev"],
-        "max_state": opts["max_state"],
-        "labels": labels,
-        "solver_options": opts["solver_options"],
-        "cpu": cpu_budget(opts["max_cpu"]) if math.isfinite(opts["max_cpu"]) else None,
-    }
-    if compiled_c is not None:
-        P = _cbackend.parameters(evaluation.run)
-        c_options = dict(solver)
-        extra = c_options.pop("solver_options")
-        if "step" in extra:  # RK4's step
-            c_options["max_step"] = extra["step"]
-        return _cbackend.integrate(compiled_c, P, times, x0, fun=evaluation.rhs, **c_options)
-    if evaluation.period is None:
-        return integrate(evaluation.rhs, times, x0, **solver)
-    return integrate_sampled(evaluation.run, times, x0, **solver)
-
-
-def _fallen_back(err: SimulationError) -> str:
-    """Where the method of a run came from when DOP853 in C gave up (``resp.options``)."""
-    why = "stiff" if getattr(err, "stiff", False) or "is stiff" in str(err) else "crawling"
-    return f"library default (DOP853 in C stopped, {why}, at t = {err.t:.6g} s)"
-
-
 #: The Python evaluation each engine uses (``"c"`` also binds the Python code: the
 #: parameters' checks, the signals' names, the outputs at the report times).
 _PYTHON_ENGINE = {"python": "auto", "c": "compiled"}
-
-
-def _compiled_c(loop, engine: str, method, solver_options=None):
-    """The loop's compiled C for ``engine="c"`` (refusing what it cannot run) or where
-    ``engine="auto"`` takes it (`ftdsc_blocks._cbackend.auto_model`); else None."""
-    if engine == "auto":
-        return _cbackend.auto_model(loop, method, solver_options)
-    if engine != "c":
-        return None
-    _cbackend.check_method(method)
-    other = sorted(k for k in (solver_options or {}) if not (method == "RK4" and k == "step"))
-    if other:
-        raise ValueError(
-            f"engine='c' takes no solver_options {other} (RK4's 'step' only); use "
-            "engine='python' for them"
-        )
-    return _cbackend.model_for(loop)
-
-
-def _takes_c(loop, engine: str, solver_options) -> bool:
-    """Whether a run with the library's method goes to C: ``engine="c"``, or
-    ``engine="auto"`` where the C backend runs the loop with DOP853."""
-    if engine == "c":
-        return True
-    if engine != "auto" or not _valid_options(solver_options):
-        return False
-    return _cbackend.auto_model(loop, _C_DEFAULTS["method"], solver_options) is not None
-
-
-def _valid_options(options) -> bool:
-    return options is None or (isinstance(options, Mapping) and not options)
-
-
-def _reals(values) -> bool:
-    try:
-        [float(v) for v in values]
-    except (TypeError, ValueError):
-        return False
-    return True
 
 
 def _check_start(evaluation: _Evaluation, t0: float, x0: np.ndarray, labels) -> None:

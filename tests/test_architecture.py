@@ -221,7 +221,10 @@ class Outer:
 
 def test_every_subpackage_is_in_the_distribution():
     """pyproject's package list finds every package of the source tree (a wheel holds them)."""
-    import tomllib
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10: the same parser as a package
+        import tomli as tomllib
 
     from setuptools import find_packages
 

@@ -316,11 +316,16 @@ def test_a_stiff_loop_on_the_c_default_falls_back_to_lsoda_and_says_so():
     ex = fb.plants.dc_motor().example("backstepping")
     with pytest.raises(fb.SimulationError, match="stiff"):
         fb.simulate(ex.loop, ex.timepts, ex.x0, engine="c")  # what C alone can do
-    auto = fb.simulate(ex.loop, ex.timepts, ex.x0)
+    with pytest.warns(fb.FallbackWarning, match="stiff.*made again with LSODA"):
+        auto = fb.simulate(ex.loop, ex.timepts, ex.x0)
     python = fb.simulate(ex.loop, ex.timepts, ex.x0, engine="python")
     assert (auto.engine, auto.options["method"]) == ("compiled", "LSODA")
     assert auto.options["sources"]["method"].startswith(
-        "library default (DOP853 in C stopped, stiff, at t = ")
+        "library default (DOP853 in C stopped, stiff, at t = "
+    )
+    fallback = auto.options["fallback"]
+    assert fallback["reason"].startswith("DOP853 in C stopped, stiff") and fallback["nfev"] > 0
+    assert auto.nfev == python.nfev + fallback["nfev"]  # both attempts counted
     np.testing.assert_array_equal(auto.states, python.states)
     with pytest.raises(fb.SimulationError):  # a method the call asks for is not replaced
         fb.simulate(ex.loop, ex.timepts, ex.x0, method="DOP853", rtol=1e-9, atol=1e-9)
@@ -574,3 +579,14 @@ def test_a_block_asking_for_rk4_runs_in_c_by_default_with_the_python_answer():
     assert default.engine == "c" and python.engine == "compiled"
     assert default.nfev == python.nfev
     np.testing.assert_array_equal(default.states, python.states)
+
+
+def test_a_budget_the_call_sets_is_shared_by_the_fallback():
+    """max_nfev from the call covers both attempts: DOP853 in C spends it, LSODA gets the
+    rest, and the error says what happened to each."""
+    ex = fb.paper.example_41("ftdsc")
+    with pytest.warns(fb.FallbackWarning):
+        with pytest.raises(fb.SimulationError, match=r"LSODA.*after DOP853 in C stopped") as info:
+            fb.simulate(ex.loop, ex.timepts, ex.x0, max_nfev=8000)
+    assert info.value.nfev > 8000 and isinstance(info.value.__cause__, fb.SimulationError)
+    assert "DOP853's last step" in str(info.value.__cause__)  # the first attempt, kept

@@ -305,13 +305,21 @@ def test_the_registry_holds_controller_specs_only():
         fb.CONTROLLERS[""] = fb.CONTROLLERS["dsc"]
 
 
-def test_the_studies_read_what_an_entry_takes_not_its_signature(monkeypatch):
+def test_the_studies_read_what_an_entry_takes_and_a_flag_left_false_is_refused(monkeypatch):
     import dataclasses
 
     dsc = fb.CONTROLLERS["dsc"]
-    monkeypatch.setitem(fb.CONTROLLERS, "plain", dataclasses.replace(dsc, takes_filter=False))
+    # a factory that names filter= / tau= with its flag False would be skipped silently
+    for flag, keyword in (("takes_filter", "filter"), ("takes_tau", "tau")):
+        with pytest.raises(ValueError, match=rf"takes {keyword}= but {flag} is False"):
+            fb.CONTROLLERS["plain"] = dataclasses.replace(dsc, **{flag: False})
+
+    def own_filters(model, **gains):  # DSC with its own filters only: nothing to swap
+        return fb.dsc_controller(model, **gains)
+
+    plain = dataclasses.replace(dsc, factory=own_filters, takes_filter=False, takes_tau=False)
+    monkeypatch.setitem(fb.CONTROLLERS, "plain", plain)
     with pytest.raises(ValueError, match="'plain' has no filters to swap.*takes_filter=False"):
         fb.filter_bench(fb.StrictFeedbackModel(order=2), {"own": None}, controller="plain")
-    monkeypatch.setitem(fb.CONTROLLERS, "no_tau", dataclasses.replace(dsc, takes_tau=False))
     assert fb.paper.example_41("dsc", tau=0.005).loop.params["tau2"] == 0.005
-    assert fb.paper.example_41("no_tau", tau=0.005).loop.params["tau2"] == 0.01  # its default
+    assert fb.paper.example_41("plain", tau=0.005).loop.params["tau2"] == 0.01  # its default
