@@ -89,7 +89,7 @@ class SimulationError(RuntimeError):
 class FallbackWarning(UserWarning):
     """A default run that DOP853 in C could not finish was made again with LSODA.
 
-    Issued by `simulate` when no method was asked for, the run went to the C
+    A warning raised by `simulate` when no method was asked for, the run went to the C
     backend (DOP853 at 1e-9) and stopped there with its evaluation budget
     spent or its steps collapsed (a stiff loop, or one crawling at a
     non-Lipschitz point); the run is then made on the Python path with its

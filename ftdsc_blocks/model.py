@@ -187,8 +187,8 @@ class StrictFeedbackModel:
         --------
         >>> import numpy as np, ftdsc_blocks as fb
         >>> m = fb.paper.example_41_model()
-        >>> [f is None for f in m.uncertainty]
-        [False, False, True]
+        >>> [f is None for f in m.uncertainty]  # only Δf1 = x1² sin x1
+        [False, True, True]
         """
         return self._callables("uncertainty")
 

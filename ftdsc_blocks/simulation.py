@@ -288,8 +288,9 @@ def simulate(
         path with its defaults (LSODA), with a `FallbackWarning`,
         ``resp.options["fallback"]`` saying where and why and ``resp.nfev``
         counting both attempts (one CPU budget for both; an evaluation
-        budget the call or `DEFAULTS` sets is shared too). A machine without a compiler runs exactly as
-        ``"python"``. ``resp.engine`` says which ran (``"c"``,
+        budget the call or `DEFAULTS` sets is shared too). A machine
+        without a compiler runs exactly as ``"python"``. ``resp.engine``
+        says which ran (``"c"``,
         ``"compiled"`` or ``"python-control"``). ``"c"`` prints the whole
         loop as C (right-hand side, per-step checks, integrator), compiles it with the system's
         ``cc`` on first use and caches it on disk (`c_cache_dir`); with

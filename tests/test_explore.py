@@ -88,7 +88,8 @@ def test_controller_menu_swaps_the_preset_and_disables_missing_parameters(dsc):
 
 
 def test_a_failing_run_shows_its_error_in_the_widget(dsc):
-    panel = fb.explore(dsc, params={"tau2": (0.0, 0.02)}, options={"max_nfev": 2000})
+    options = {"max_nfev": 2000, "method": "LSODA"}  # a budget tau2 = 0.001 runs out of
+    panel = fb.explore(dsc, params={"tau2": (0.0, 0.02)}, options=options)
     assert panel.error is None
     panel.set(tau2=0.0)
     assert panel.response is None and panel.error == "ValueError: tau2 must be positive, got 0.0"
