@@ -299,7 +299,10 @@ class _SweepRun:
             plant = run["x0"] if "x0" in run else _plant_state(ex)
             ex = replace(ex, x0=initial_state(ex.loop, plant=plant, params=params))
         resp = ex.simulate(params=params, **self.simulate_kwargs)
-        return dict(self.metrics(resp))
+        row = dict(self.metrics(resp))
+        if "fallback" in resp.options:  # a default run DOP853 in C could not finish: LSODA's
+            row["fallback"] = resp.options["fallback"]["reason"]
+        return row
 
 
 def _describe(simulate_kwargs) -> str:
@@ -442,8 +445,10 @@ def sweep(
     pandas.DataFrame
         The run's keys, then the metrics, then ``error_type`` and ``error``
         ("" or why the run failed: any exception, a worker process that
-        died, the time limit) and, for failed simulations, ``failed_at``.
-        The same runs give the same table on every executor.
+        died, the time limit) and, for failed simulations, ``failed_at``;
+        where a default run fell back to LSODA (`FallbackWarning`), a
+        ``fallback`` column says why. The same runs give the same table on
+        every executor.
 
     Raises
     ------

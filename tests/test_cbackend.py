@@ -590,3 +590,13 @@ def test_a_budget_the_call_sets_is_shared_by_the_fallback():
             fb.simulate(ex.loop, ex.timepts, ex.x0, max_nfev=8000)
     assert info.value.nfev > 8000 and isinstance(info.value.__cause__, fb.SimulationError)
     assert "DOP853's last step" in str(info.value.__cause__)  # the first attempt, kept
+
+
+def test_a_sweep_row_says_when_its_run_fell_back():
+    stiff = fb.plants.dc_motor().example("backstepping")
+    with pytest.warns(fb.FallbackWarning):
+        table = fb.sweep(stiff, [{"uncertainty_scale": 1.0}])
+    assert table["fallback"].iloc[0].startswith("DOP853 in C stopped, stiff, at t = ")
+    assert table["error"].iloc[0] == ""
+    plain = fb.sweep(fb.paper.example_41("dsc", horizon=1.0), [{"uncertainty_scale": 1.0}])
+    assert "fallback" not in plain.columns  # no run fell back
