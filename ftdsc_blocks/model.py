@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from types import MappingProxyType
 
 import numpy as np
 
@@ -220,8 +221,10 @@ class StrictFeedbackModel:
         return self._callables("gains")
 
     @property
-    def symbolic(self) -> dict[str, tuple]:
+    def symbolic(self) -> Mapping[str, tuple]:
         """Kind -> the terms' sympy expressions (None for zero or for a callable).
+
+        A read-only view: a model's terms are set when it is built.
 
         Examples
         --------
@@ -230,10 +233,12 @@ class StrictFeedbackModel:
         >>> fb.StrictFeedbackModel(nominal=[x1**2, None]).symbolic["nominal"]
         (x1**2, None)
         """
-        return {
-            kind: tuple(None if t is None else t.expr for t in terms)
-            for kind, terms in self._terms.items()
-        }
+        return MappingProxyType(
+            {
+                kind: tuple(None if t is None else t.expr for t in terms)
+                for kind, terms in self._terms.items()
+            }
+        )
 
     def __repr__(self) -> str:
         def name(t):

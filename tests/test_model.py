@@ -187,3 +187,9 @@ def test_no_library_module_reads_a_model_store_but_the_model():
             if isinstance(node, ast.Attribute) and node.attr in ("symbolic", "_terms"):
                 readers.append(f"{path.relative_to(package)}:{node.lineno} .{node.attr}")
     assert readers == []
+
+
+def test_the_symbolic_view_cannot_be_written_into():
+    model = fb.paper.example_41_model()
+    with pytest.raises(TypeError):
+        model.symbolic["nominal"] = (None, None, None)  # a model's terms are set when built
