@@ -95,7 +95,7 @@ class FallbackWarning(UserWarning):
     non-Lipschitz point); the run is then made on the Python path with its
     defaults (LSODA). ``resp.options["fallback"]`` records where and why,
     and ``resp.nfev`` counts both attempts. Ask for a method (``method=``)
-    to have no fallback, or filter the warning with `warnings`.
+    to have no fallback, or filter the warning with ``warnings``.
 
     Examples
     --------
