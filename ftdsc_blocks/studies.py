@@ -38,6 +38,7 @@ from ._runs import as_table, check_runs, execute
 from .loop import _known_params, _plant_states, initial_state
 from .metrics import tracking_metrics
 from .model import StrictFeedbackModel
+from .options import _C_DEFAULTS
 from .response import LoopResponse
 from .simulation import simulate
 from .study import Study
@@ -309,9 +310,11 @@ def _describe(simulate_kwargs) -> str:
     """What a checkpoint knows of a sweep besides its runs: the options of `simulate`.
 
     The factory and the metrics are code, which a checkpoint cannot compare:
-    after changing them, start a new checkpoint.
+    after changing them, start a new checkpoint. The C backend's defaults
+    are part of it: rows computed under other defaults are another study's.
     """
-    return f"sweep|{sorted((k, repr(v)) for k, v in simulate_kwargs.items())}"
+    options = sorted((k, repr(v)) for k, v in simulate_kwargs.items())
+    return f"sweep|{options}|C defaults {sorted(_C_DEFAULTS.items())}"  # what a default run ran
 
 
 class _Tracked(dict):
