@@ -383,7 +383,8 @@ def integrate(model: CModel, P, t_eval, x0, *, labels, fun=None, cpu=None, **opt
     error = failure(r, last[0], opts, labels, fun, limit, None if cpu is None else cpu[1])
     if error is not None:
         # the method could not get through (its budget spent, its steps collapsed): another may
-        error.gave_up, error.stiff = r.status in (BUDGET, FAILED), bool(r.stiff)
+        error.gave_up = r.status in (BUDGET, FAILED)
+        error.stiff = error.stiff or bool(r.stiff)  # the diagnosis's, or Hairer's test
         error.collapsed = r.status == FAILED
         if model.moving is not None and not isinstance(error, TimedOut):
             error.args = (f"{error}{sampled_note(P, model)}",)

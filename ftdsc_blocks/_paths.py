@@ -91,7 +91,7 @@ def _integrate(evaluation, compiled_c, times, x0, opts: dict, labels, cpu) -> tu
 
 def _fallen_back(err: SimulationError) -> str:
     """Why DOP853 in C gave up, in words (``resp.options``)."""
-    if getattr(err, "stiff", False) or "is stiff" in str(err):
+    if err.stiff:
         why = "stiff"
     elif getattr(err, "collapsed", False):
         why = "its steps collapsed"
@@ -117,14 +117,19 @@ def _compiled_c(loop, engine: str, method, solver_options=None):
     return _cbackend.model_for(loop)
 
 
-def _takes_c(loop, engine: str, solver_options) -> bool:
-    """Whether a run with the library's method goes to C: ``engine="c"``, or
-    ``engine="auto"`` where the C backend runs the loop with DOP853."""
+def _takes_c(loop, engine: str, solver_options) -> tuple[bool, object]:
+    """Whether a run with the library's method goes to C, and the compiled C if known.
+
+    ``engine="c"``: yes (`_compiled_c` compiles it, with its refusals);
+    ``engine="auto"``: where the C backend runs the loop with DOP853, with
+    the model `_cbackend.auto_model` found, so it is not looked up twice.
+    """
     if engine == "c":
-        return True
+        return True, None
     if engine != "auto" or not _valid_options(solver_options):
-        return False
-    return _cbackend.auto_model(loop, _C_DEFAULTS["method"], solver_options) is not None
+        return False, None
+    model = _cbackend.auto_model(loop, _C_DEFAULTS["method"], solver_options)
+    return model is not None, model
 
 
 def _valid_options(options) -> bool:

@@ -77,6 +77,8 @@ class SimulationError(RuntimeError):
     stopped at ... True True
     """
 
+    stiff = False  # a budget spent where the loop is stiff (set where that is known)
+
     def __init__(self, message: str, t: float, nfev: int):
         super().__init__(message)
         self.t = t
@@ -209,20 +211,26 @@ class _Check:
             else f"after {nfev} right-hand-side evaluations (max_nfev = "
             f"{self.max_nfev + self.nfev0})"
         )
-        raise SimulationError(
+        why, stiff = _diagnosis(self.method, fun, t, y, step)
+        err = SimulationError(
             f"stopped at t = {t:.6g} s {spent}; {self.method}'s last step was {step:.3g} s "
-            f"long. {_diagnosis(self.method, fun, t, y, step)}",
+            f"long. {why}",
             t,
             nfev,
         )
+        err.stiff = stiff
+        raise err
 
 
 #: scipy's explicit methods: their steps are bounded by stability where a loop is stiff.
 EXPLICIT = ("RK45", "RK23", "DOP853")
 
 
-def _diagnosis(method: str, fun, t: float, y, step: float) -> str:
-    """Why a solver crawls, and what to change, from the loop's fastest mode where it stopped."""
+def _diagnosis(method: str, fun, t: float, y, step: float) -> tuple[str, bool]:
+    """Why a solver crawls, and what to change, from the loop's fastest mode where it stopped.
+
+    Also whether that is stiffness (an explicit method's steps held by stability).
+    """
     crawl = (
         "The solver is crawling, typically where the right-hand side is not Lipschitz "
         "(the laws' fractional powers) or jumps (a quantizer, a dead zone)"
@@ -230,7 +238,7 @@ def _diagnosis(method: str, fun, t: float, y, step: float) -> str:
     advice = "loosen atol, set max_step, use the fixed-step method 'RK4', or raise max_nfev"
     fastest = _fastest_rate(fun, t, y)
     if fastest is None or not fastest > 0:
-        return f"{crawl}: {advice}"
+        return f"{crawl}: {advice}", False
     tc = 1.0 / fastest
     mode = f"the loop's fastest mode there has the time constant {tc:.3g} s"
     rk4 = f"'RK4' with max_step <= {2.0 * tc:.2g} s (below its stability limit)"
@@ -240,15 +248,15 @@ def _diagnosis(method: str, fun, t: float, y, step: float) -> str:
             f"few times that to remain stable. Use an implicit method (method='LSODA', which "
             f"switches by itself, or 'Radau'), {rk4}, or make the loop less stiff (larger "
             "filter time constants tau)"
-        )
+        ), True
     if method not in EXPLICIT and method != "RK4" and step < tc:
         other = "" if method == "LSODA" else "try method='LSODA' (cheaper steps), "
         return (
             f"{crawl}: {mode}, yet {method} takes steps shorter than it, each with the "
             f"linear algebra of an implicit method. Loosen rtol/atol, {other}use {rk4}, or "
             "raise max_cpu / max_nfev"
-        )
-    return f"{crawl} ({mode}): {advice}"
+        ), False
+    return f"{crawl} ({mode}): {advice}", False
 
 
 def _fastest_rate(fun, t, y) -> float | None:

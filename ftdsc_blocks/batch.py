@@ -24,7 +24,7 @@ from ._solve import SimulationError
 from .engine import bind
 from .loop import _run_params
 from .options import _library_method, _options, _solver_hints
-from .simulation import _report_times, _response, simulate
+from .simulation import _check_loop, _report_times, _response, simulate
 
 BATCH_ENGINES = ("c", "python")
 
@@ -211,10 +211,7 @@ def simulate_batch(
     """
     if engine not in BATCH_ENGINES:
         raise ValueError(f"engine must be one of {BATCH_ENGINES}, got {engine!r}")
-    if not isinstance(loop, ct.NonlinearIOSystem):
-        raise TypeError(
-            f"loop must be a python-control NonlinearIOSystem, got {type(loop).__name__}"
-        )
+    _check_loop(loop)
     workers = _integer("workers", workers, minimum=1)
     given = {
         "method": method,

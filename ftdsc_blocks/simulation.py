@@ -374,13 +374,13 @@ def simulate(
     evaluation = _evaluation(loop, params, _PYTHON_ENGINE.get(engine, engine), driven)
     # parameters the C cannot take: engine="auto" takes the Python path
     python_only = engine == "auto" and (evaluation.run is None or not _reals(evaluation.run.P))
-    on_c = not python_only and _library_method(given, hints)
-    on_c = on_c and _takes_c(loop, engine, solver_options)
+    on_c, compiled_c = False, None
+    if not python_only and _library_method(given, hints):
+        on_c, compiled_c = _takes_c(loop, engine, solver_options)
     if on_c:
         opts = _options(loop.nstates, given, hints, solver_options, c=True)
-    compiled_c = _compiled_c(loop, engine, opts["method"], opts["solver_options"])
-    if python_only:
-        compiled_c = None
+    if compiled_c is None and not python_only:
+        compiled_c = _compiled_c(loop, engine, opts["method"], opts["solver_options"])
     _budget(opts, evaluation, times, max_nfev)
     start, cpu = time.perf_counter(), time.process_time()
     _check_start(evaluation, times[0], x0, loop.state_labels)
@@ -413,12 +413,17 @@ def simulate(
     return _response(loop, times, y, Y, params, extra, z, evaluation.signal_index, u)
 
 
-def _check_call(loop, T, t_eval, x0, inputs) -> None:
-    """Refuse a call that cannot run, before anything is checked in detail."""
+def _check_loop(loop) -> None:
+    """Refuse what is not a python-control system to simulate."""
     if not isinstance(loop, ct.NonlinearIOSystem):
         raise TypeError(
             f"loop must be a python-control NonlinearIOSystem, got {type(loop).__name__}"
         )
+
+
+def _check_call(loop, T, t_eval, x0, inputs) -> None:
+    """Refuse a call that cannot run, before anything is checked in detail."""
+    _check_loop(loop)
     if loop.ninputs and inputs is None:
         raise ValueError(
             f"the loop has inputs {loop.input_labels}: give their values with inputs= (an array "
