@@ -23,7 +23,7 @@ from ._checks import _integer, _positive
 from ._solve import SimulationError
 from .engine import bind
 from .loop import _run_params
-from .options import _library_method, _options, _solver_hints
+from .options import _asked, _library_method, _options, _solver_hints
 from .simulation import _check_loop, _report_times, _response, simulate
 
 BATCH_ENGINES = ("c", "python")
@@ -213,15 +213,7 @@ def simulate_batch(
         raise ValueError(f"engine must be one of {BATCH_ENGINES}, got {engine!r}")
     _check_loop(loop)
     workers = _integer("workers", workers, minimum=1)
-    given = {
-        "method": method,
-        "rtol": rtol,
-        "atol": atol,
-        "max_step": max_step,
-        "max_nfev": max_nfev,
-        "max_cpu": max_cpu,
-        "max_state": max_state,
-    }
+    given = _asked(method, rtol, atol, max_step, max_nfev, max_cpu, max_state)
     hints = _solver_hints(loop)
     on_c = engine == "c" and _library_method(given, hints)  # C's own defaults: DOP853 at 1e-9
     opts = _options(loop.nstates, given, hints, c=on_c)

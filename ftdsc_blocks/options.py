@@ -129,6 +129,19 @@ def _solver_hints(loop) -> dict:
     return hints
 
 
+def _asked(method, rtol, atol, max_step, max_nfev, max_cpu, max_state) -> dict:
+    """The solver options a call names, by name (None: not given)."""
+    return {
+        "method": method,
+        "rtol": rtol,
+        "atol": atol,
+        "max_step": max_step,
+        "max_nfev": max_nfev,
+        "max_cpu": max_cpu,
+        "max_state": max_state,
+    }
+
+
 def _library_method(given: dict, hints: dict) -> bool:
     """Whether the method is the library's: no call, `DEFAULTS` entry or hint names one."""
     user = getattr(DEFAULTS, "user_set", ())

@@ -29,6 +29,7 @@ from .engine import AlgebraicLoop, DiagramError, NotCompilable, bind
 from .loop import _run_params, _vector
 from .options import (
     _SOURCED,
+    _asked,
     _library_method,
     _options,
     _solver_hints,
@@ -354,15 +355,7 @@ def simulate(
     ('c', True)
     """
     _check_call(loop, T, t_eval, x0, inputs)
-    given = {
-        "method": method,
-        "rtol": rtol,
-        "atol": atol,
-        "max_step": max_step,
-        "max_nfev": max_nfev,
-        "max_cpu": max_cpu,
-        "max_state": max_state,
-    }
+    given = _asked(method, rtol, atol, max_step, max_nfev, max_cpu, max_state)
     hints = _solver_hints(loop)
     opts = _options(loop.nstates, given, hints, solver_options)  # every value checked first
     times = _report_times(T, t_eval, opts["n_points"])
